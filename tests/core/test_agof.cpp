@@ -1,6 +1,10 @@
 // AGOF float core on synthetic data with exact truth, and its Jacobian.
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include <cstdio>
 #include <functional>
 #include <random>
 
@@ -56,6 +60,56 @@ TEST(AgofJacobian, WColumnVanishesAtIdentity) {
   const auto Jm = marg::Agof::jacobian(marg::quat_identity<float>(), marg::Vec3(0.4f, 0, -0.9f));
   EXPECT_EQ(Jg.col(0).norm(), 0.0f);
   EXPECT_EQ(Jm.col(0).norm(), 0.0f);
+}
+
+// gn_direction() solves the 3×3 Schur complement in the basis [q, q⊗e_x, q⊗e_y, q⊗e_z]; it
+// must give the spec's 4×4 direction (JᵀJ + qqᵀ)⁻¹ Jᵀε, here solved in double from the
+// analytic Jacobian, for random orientations, references, residuals and weights.
+TEST(AgofGnDirection, EqualsTheFourByFourSolve) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n(0, 1);
+  double worst = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const Q4 q = Q4(n(rng), n(rng), n(rng), n(rng)).normalized();
+    const V3 dg(0, 0, 1);
+    const V3 db = V3(n(rng), 0.2 * n(rng), n(rng)).normalized();
+    const double wb = i % 3 == 0 ? 0.3 : 1.0;
+    const double scale = i % 2 == 0 ? 0.05 : 0.5;  // near convergence and far from it
+    const V3 eg = scale * V3(n(rng), n(rng), n(rng));
+    const V3 eb = scale * V3(n(rng), n(rng), n(rng));
+    const marg::Quat qf = q.cast<float>();
+    const V3 hg = marg::Agof::predict(qf, dg.cast<float>()).cast<double>();
+    const V3 hb = marg::Agof::predict(qf, db.cast<float>()).cast<double>();
+    Eigen::Matrix<double, 6, 4> J;
+    J << marg::Agof::jacobian(qf, dg.cast<float>()).cast<double>(),
+        std::sqrt(wb) * marg::Agof::jacobian(qf, db.cast<float>()).cast<double>();
+    Eigen::Matrix<double, 6, 1> e;
+    e << eg, std::sqrt(wb) * eb;
+    const Eigen::Matrix4d H = J.transpose() * J + q * q.transpose();
+    const Q4 ref = H.llt().solve(J.transpose() * e);
+    marg::Quat z;
+    ASSERT_TRUE(marg::Agof::gn_direction(hg.cast<float>(), eg.cast<float>(), dg.cast<float>(),
+                                         hb.cast<float>(), eb.cast<float>(), db.cast<float>(),
+                                         static_cast<float>(wb), z));
+    const Q4 dq = marg::quat_mul<double>(q, z.cast<double>());
+    // Float rounding of the inputs is amplified by the system's condition number.
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> es(H);
+    const double cond = es.eigenvalues().maxCoeff() / es.eigenvalues().minCoeff();
+    const double err = (dq - ref).norm() / ref.norm();
+    worst = std::max(worst, err / cond);
+    EXPECT_LT(err, 1e-6 * cond + 1e-5) << "cond " << cond << " sample " << i << " ref " << ref.transpose() << " got " << dq.transpose();
+  }
+  std::printf("gn_direction vs 4x4 LLT: worst relative difference / condition number %.2e\n", worst);
+}
+
+TEST(AgofGnDirection, FieldAlongGravityIsSingular) {
+  // A field parallel to gravity leaves the heading unobservable: JᵀJ + qqᵀ is singular.
+  const marg::Vec3 d(0, 0, 1);
+  const marg::Quat q = marg::quat_identity<float>();
+  const marg::Vec3 h = marg::Agof::predict(q, d);
+  const marg::Vec3 e(0.01f, -0.02f, 0.0f);
+  marg::Quat z;
+  EXPECT_FALSE(marg::Agof::gn_direction(h, e, d, h, e, d, 1.0f, z));
 }
 
 // A level sensor at rest at identity (facing north) with a biased gyro: the qqᵀ term keeps

@@ -116,6 +116,48 @@ Eigen::Matrix<float, 3, 4> Agof::jacobian(const Quat& q, const Vec3& d) {
   return j;
 }
 
+bool Agof::gn_direction(const Vec3& h_g, const Vec3& e_g, const Vec3& d_g, const Vec3& h_b,
+                        const Vec3& e_b, const Vec3& d_b, float w_b, Quat& z) {
+  // In the orthonormal basis U = [q, q⊗e_x, q⊗e_y, q⊗e_z] (unit q), the ½-form Jacobian of
+  // each reference is J U = [2(h − d), 2[h]×]: J q = 2(h − d) by Euler's theorem (h is d plus
+  // a quadratic form in q), and along q⊗e_i the forms move as the rotation does,
+  // ∂/∂δ Rᵀ(q⊗[1, δ/2]) d = [h]×. So Uᵀ(JᵀJ + q qᵀ)U = 4[[a, vᵀ], [v, T]] and UᵀJᵀε = 2[ρ₀; ρ]
+  // with, summed over the references with their weights,
+  //   a = Σ|h − d|² + ¼,  v = Σ h × d,  T = Σ(|h|² I − h hᵀ),  ρ₀ = Σ(h − d)·ε,  ρ = −Σ h × ε,
+  // and z = ½ [[a, vᵀ], [v, T]]⁻¹ [ρ₀; ρ]. The 3×3 Schur complement S = aT − v vᵀ gives
+  // S z_v = aρ − vρ₀ and z₀ = (ρ₀ − v·z_v)/a, so the 4×4 factorisation becomes a 3×3 LDLᵀ.
+  const Vec3 u_g = h_g - d_g;
+  const Vec3 u_b = h_b - d_b;
+  const float a = u_g.squaredNorm() + w_b * u_b.squaredNorm() + 0.25f;
+  const Vec3 v = h_g.cross(d_g) + w_b * h_b.cross(d_b);
+  const float r0 = u_g.dot(e_g) + w_b * u_b.dot(e_b);
+  const Vec3 r = -(h_g.cross(e_g) + w_b * h_b.cross(e_b));
+  const float ng = h_g.squaredNorm(), nb = w_b * h_b.squaredNorm();
+  const auto t = [&](int i, int j) {
+    return (i == j ? ng + nb : 0.0f) - h_g[i] * h_g[j] - w_b * h_b[i] * h_b[j];
+  };
+  const auto s = [&](int i, int j) { return a * t(i, j) - v[i] * v[j]; };
+  const Vec3 rs = a * r - r0 * v;
+  // LDLᵀ of S; a non-positive pivot means JᵀJ + qqᵀ is not positive definite.
+  const float d0 = s(0, 0);
+  if (!(d0 > 0.0f)) return false;
+  const float s01 = s(0, 1), s02 = s(0, 2);
+  const float l10 = s01 / d0, l20 = s02 / d0;
+  const float d1 = s(1, 1) - l10 * s01;
+  if (!(d1 > 0.0f)) return false;
+  const float l21 = (s(1, 2) - l20 * s01) / d1;
+  const float d2 = s(2, 2) - l20 * s02 - l21 * l21 * d1;
+  if (!(d2 > 0.0f)) return false;
+  const float y0 = rs[0];
+  const float y1 = rs[1] - l10 * y0;
+  const float y2 = rs[2] - l20 * y0 - l21 * y1;
+  const float z3 = y2 / d2;
+  const float z2 = y1 / d1 - l21 * z3;
+  const float z1 = y0 / d0 - l10 * z2 - l20 * z3;
+  z << 0.5f * (r0 - v[0] * z1 - v[1] * z2 - v[2] * z3) / a, 0.5f * z1, 0.5f * z2, 0.5f * z3;
+  return z.allFinite();
+}
+
 std::uint16_t Agof::check_vector(const Vec3& v, float range) const {
   if (!v.allFinite()) return 1;
   if (!(v.squaredNorm() > 0.0f)) return 1;
@@ -189,9 +231,8 @@ UpdateStatus Agof::update(const MargSample& s) {
   if (settings_.gyro_range_rad_s > 0.0f && gyr.cwiseAbs().maxCoeff() >= settings_.gyro_range_rad_s)
     diag_.flags |= flag::kGyroSaturated;
 
-  // 1. Gyro with bias removed, q̇_ω = ½ q ⊗ [0, ω_c].
+  // 1. Gyro with bias removed (q̇_ω = ½ q ⊗ [0, ω_c] enters the fusion below).
   const Vec3 wc = gyr - bias_;
-  const Quat qdot_w = 0.5f * quat_mul<float>(q_, quat_pure<float>(wc));
 
   // Optional low-pass of acc/mag in the strapdown frame (see AgofSettings::acc_lp_tau_s).
   Vec3 acc_in = s.acc;
@@ -214,7 +255,8 @@ UpdateStatus Agof::update(const MargSample& s) {
 
   // 2. Adaptive measurement vectors.
   const Vec3 g_ref(0.0f, 0.0f, 1.0f);
-  Vec3 A = predict(q_, g_ref);  // rejected: predicted gravity, its rows carry no error
+  const Vec3 h_g = predict(q_, g_ref);
+  Vec3 A = h_g;  // rejected: predicted gravity, its rows carry no error
   if (acc_ok) {
     const float an = s.acc.norm();
     diag_.acc_norm_error = an - g_norm_;
@@ -246,11 +288,9 @@ UpdateStatus Agof::update(const MargSample& s) {
     diag_.mag_norm_error = mn - m0_norm_;
     bool disturbed = settings_.mag_gate_uT > 0.0f &&
                      std::fabs(diag_.mag_norm_error) > settings_.mag_gate_uT;
-    if (acc_ok) {
+    if (acc_ok && settings_.mag_dip_gate_rad > 0.0f) {
       diag_.dip_error_rad = dip_angle(acc_in.normalized(), m_unit) - dip_ref_;
-      if (settings_.mag_dip_gate_rad > 0.0f &&
-          std::fabs(diag_.dip_error_rad) > settings_.mag_dip_gate_rad)
-        disturbed = true;
+      if (std::fabs(diag_.dip_error_rad) > settings_.mag_dip_gate_rad) disturbed = true;
     }
     if (startup) disturbed = false;
     if (disturbed) {
@@ -286,44 +326,36 @@ UpdateStatus Agof::update(const MargSample& s) {
   if (diag_.flags & flag::kAccRejected) ++counters_.acc_rejected;
   if (diag_.flags & flag::kMagRejected) ++counters_.mag_rejected;
 
-  // 3–4. Residual, Jacobian and one Gauss–Newton direction from (JᵀJ + q qᵀ) Δq = Jᵀ ε.
-  Eigen::Matrix<float, 6, 1> eps;
-  eps << predict(q_, g_ref) - A, predict(q_, b) - M;
-  Eigen::Matrix<float, 6, 4> J;
-  J << jacobian(q_, g_ref), jacobian(q_, b);
-  const float wm = settings_.mag_weight;
-  J.bottomRows<3>() *= std::sqrt(wm);
-  eps.tail<3>() *= std::sqrt(wm);
-  const Eigen::Matrix4f H = J.transpose() * J + q_ * q_.transpose();
-  const Eigen::Vector4f rhs = J.transpose() * eps;
-  Quat qdot_e = Quat::Zero();
-  const Eigen::LLT<Eigen::Matrix4f> llt(H);
-  if (llt.info() == Eigen::Success) {
-    Eigen::Vector4f dq = llt.solve(rhs);
-    if (settings_.tangent_step) dq -= q_.dot(dq) * q_;
-    const float n = dq.norm();
-    if (std::isfinite(n) && n > kTinyStep) qdot_e = settings_.normalise_step ? Quat(dq / n) : Quat(dq);
+  // 3–4. Residual and one Gauss–Newton direction Δq = (JᵀJ + q qᵀ)⁻¹ Jᵀ ε, solved in the
+  //      basis [q, q⊗e_x, q⊗e_y, q⊗e_z] (gn_direction()): Δq = q ⊗ z.
+  const Vec3 h_b = predict(q_, b);
+  Quat z;
+  Quat x = Quat::Zero();  // q̇_ε = q ⊗ x
+  if (gn_direction(h_g, h_g - A, g_ref, h_b, h_b - M, b, settings_.mag_weight, z)) {
+    if (settings_.tangent_step) z[0] = 0.0f;  // Δq − (q·Δq) q = q ⊗ [0, z_v]
+    const float n = z.norm();                  // = |Δq| for unit q
+    if (std::isfinite(n) && n > kTinyStep) x = settings_.normalise_step ? Quat(z / n) : z;
   } else {
     diag_.flags |= flag::kSolveFailed;
     ++counters_.solve_failed;
   }
 
-  // 5. Fusion.
+  // 5. Fusion, with q̇_ω = q ⊗ [0, ½ω_c] and q̇_ε = q ⊗ x: both forms are q ← q + q ⊗ y.
   const float beta = startup ? settings_.startup_beta : settings_.beta;
-  const Quat q_prev = q_;
-  Quat q_new;
+  Quat y;
   if (settings_.fusion == FusionForm::Simplified) {
-    q_new = q_ + (qdot_w - beta * qdot_e) * dt;
+    // q + (q̇_ω − β q̇_ε) Δt
+    y << -beta * x[0] * dt, (0.5f * wc - beta * x.tail<3>()) * dt;
     diag_.gain = beta;
   } else {
-    const float lambda = settings_.alpha * qdot_w.norm() * dt;
+    // k (q − λ q̇_ε) + (1 − k)(q + q̇_ω Δt), λ = α |q̇_ω| Δt (|q̇_ω| = ½|ω_c| for unit q)
+    const float lambda = settings_.alpha * 0.5f * wc.norm() * dt;
     const float denom = lambda / dt + beta;
     const float k = denom > 0.0f ? beta / denom : 0.0f;
-    const Quat q_a = q_ - lambda * qdot_e;
-    const Quat q_w = q_ + qdot_w * dt;
-    q_new = k * q_a + (1.0f - k) * q_w;
+    y << -k * lambda * x[0], (1.0f - k) * 0.5f * dt * wc - k * lambda * x.tail<3>();
     diag_.gain = k * lambda / dt;
   }
+  const Quat q_new = q_ + quat_mul<float>(q_, y);
   const float qn = q_new.norm();
   if (std::isfinite(qn) && qn > 0.0f) {
     q_ = q_new / qn;
@@ -351,9 +383,9 @@ UpdateStatus Agof::update(const MargSample& s) {
     for (int i = 0; i < 3; ++i)
       bias_[i] = clampf(bias_[i] + kb * (rest_gyr_lp_[i] - bias_[i]), settings_.max_bias_rad_s);
   } else {
-    const Quat we = 2.0f * quat_mul<float>(quat_conj<float>(q_prev), qdot_e);
+    // ω_e = vec(2 q* ⊗ q ⊗ x) = 2 vec(x)
     for (int i = 0; i < 3; ++i)
-      bias_[i] = clampf(bias_[i] + settings_.zeta * we[i + 1] * dt, settings_.max_bias_rad_s);
+      bias_[i] = clampf(bias_[i] + settings_.zeta * 2.0f * x[i + 1] * dt, settings_.max_bias_rad_s);
   }
 
   // 7. Remember the measurement vector for the adaptive reference.

@@ -94,7 +94,7 @@ struct AgofDiagnostics {
   float gain = 0.0f;            ///< correction rate applied: β, or k·λ/Δt in the adaptive form
   float acc_norm_error = 0.0f;  ///< |a| − |g|, m/s²
   float mag_norm_error = 0.0f;  ///< |m| − |m₀|, µT
-  float dip_error_rad = 0.0f;   ///< dip angle of (a, m) minus the reference dip
+  float dip_error_rad = 0.0f;   ///< dip angle of (a, m) minus the reference dip (0 with the dip gate off)
   Vec3 gyro_bias = Vec3::Zero();  ///< rad/s, after this update
 };
 
@@ -133,6 +133,14 @@ class Agof {
   /// "½ − x² − y²" forms as the paper does (so they are exact for the non-unit q too).
   static Vec3 predict(const Quat& q, const Vec3& d);
   static Eigen::Matrix<float, 3, 4> jacobian(const Quat& q, const Vec3& d);
+  /// The Gauss–Newton direction Δq = (JᵀJ + q qᵀ)⁻¹ Jᵀ ε of spec step 4, for unit q, from the
+  /// predictions h = predict(q, d), residuals ε = h − measurement and earth references d of
+  /// the gravity and field rows (field rows weighted by w_b): z with Δq = q ⊗ z. Solved in
+  /// the basis [q, q⊗e_x, q⊗e_y, q⊗e_z], where the 4×4 system reduces to a 3×3 one (the
+  /// derivation is in agof.cpp; tests compare it with the 4×4 solve). False when the system
+  /// is not positive definite (the 4×4 factorisation would fail).
+  static bool gn_direction(const Vec3& h_g, const Vec3& e_g, const Vec3& d_g, const Vec3& h_b,
+                           const Vec3& e_b, const Vec3& d_b, float w_b, Quat& z);
 
  private:
   bool try_initialise(const MargSample& s, bool acc_ok, bool mag_ok);
