@@ -1,8 +1,9 @@
 // The integer helpers of the fixed-point core (marg/fixed_math.hpp), the boundary
-// converters' rounding, and the 4×4 Gauss–Newton direction against a double-precision solve.
+// converters' rounding, and the Gauss–Newton direction against a double-precision 4×4 solve.
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -141,98 +142,122 @@ TEST(FixedBoundary, RoundingIsExactAndDeterministic) {
   EXPECT_NEAR(q.gyr[2], lsb * 1048576.0, 0.5001);
 }
 
-// H and rhs as the core forms them, in double, from random orientations and references.
-void random_system(std::mt19937_64& rng, Eigen::Matrix4d& H, Eigen::Vector4d& rhs, double cond_push) {
-  std::normal_distribution<double> n(0, 1);
-  // One draw per statement: argument evaluation order differs between compilers.
+// A Gauss–Newton case as the core meets it: orientation, field reference and residuals, with
+// the spec's 4×4 direction (JᵀJ + qqᵀ)⁻¹ Jᵀε solved in double as the reference.
+struct GnCase {
   Eigen::Vector4d q;
-  for (int i = 0; i < 4; ++i) q[i] = n(rng);
-  q.normalize();
   Eigen::Vector3d b;
-  for (int i = 0; i < 3; ++i) b[i] = n(rng);
-  b.normalize();
-  b = (b + cond_push * Eigen::Vector3d(0, 0, -1)).normalized();  // toward gravity: ill-conditioned
-  Eigen::Matrix<double, 6, 4> J;
-  J << marg::Agof::jacobian(q.cast<float>(), marg::Vec3(0, 0, 1)).cast<double>(),
-      marg::Agof::jacobian(q.cast<float>(), b.cast<float>()).cast<double>();
   Eigen::Matrix<double, 6, 1> e;
-  for (int i = 0; i < 6; ++i) e[i] = 0.05 * n(rng);
-  H = J.transpose() * J + q * q.transpose();
-  rhs = J.transpose() * e;
+  Eigen::Matrix4d H;
+  Eigen::Vector4d rhs;
+};
+
+GnCase random_case(std::mt19937_64& rng, double cond_push, double e_scale) {
+  std::normal_distribution<double> n(0, 1);
+  GnCase c;
+  // One draw per statement: argument evaluation order differs between compilers.
+  for (int i = 0; i < 4; ++i) c.q[i] = n(rng);
+  c.q.normalize();
+  for (int i = 0; i < 3; ++i) c.b[i] = n(rng);
+  c.b.normalize();
+  c.b = (c.b + cond_push * Eigen::Vector3d(0, 0, -1)).normalized();  // toward gravity: ill-conditioned
+  for (int i = 0; i < 6; ++i) c.e[i] = e_scale * n(rng);
+  Eigen::Matrix<double, 6, 4> J;
+  J << marg::Agof::jacobian(c.q.cast<float>(), marg::Vec3(0, 0, 1)).cast<double>(),
+      marg::Agof::jacobian(c.q.cast<float>(), c.b.cast<float>()).cast<double>();
+  c.H = J.transpose() * J + c.q * c.q.transpose();
+  c.rhs = J.transpose() * c.e;
+  return c;
 }
 
-double direction_error(const Eigen::Matrix4d& H, const Eigen::Vector4d& rhs, marg::AgofFixed::GnPath path, int& rc) {
-  i64 h[10], r[4], out[4];
-  int k = 0;
-  for (int i = 0; i < 4; ++i) {
-    for (int j = i; j < 4; ++j) h[k++] = std::llround(H(i, j) * std::ldexp(1.0, 26));
-    r[i] = std::llround(rhs[i] * std::ldexp(1.0, 40));
+i32 q15(double v) { return static_cast<i32>(std::lround(std::ldexp(v, 15))); }
+
+/// Angle (rad) between the fixed core's direction q ⊗ z and the double solve (tangent: both
+/// projected off q); the condition number of H in `cond`.
+double gn_error(const GnCase& c, marg::AgofFixed::GnPath path, bool tangent, int& rc, double& cond) {
+  const Eigen::Vector3d hg = marg::rotate_to_sensor<double>(c.q, Eigen::Vector3d(0, 0, 1));
+  const Eigen::Vector3d hb = marg::rotate_to_sensor<double>(c.q, c.b);
+  const double emax = c.e.cwiseAbs().maxCoeff();
+  i32 hg15[3], hb15[3], b15[3], e15[6];
+  for (int i = 0; i < 3; ++i) {
+    hg15[i] = q15(hg[i]);
+    hb15[i] = q15(hb[i]);
+    b15[i] = q15(c.b[i]);
   }
-  rc = marg::AgofFixed::gn_direction(h, r, out, path);
+  for (int i = 0; i < 6; ++i) e15[i] = static_cast<i32>(std::lround(c.e[i] / emax * 16384.0));
+  i64 out[4];
+  rc = marg::AgofFixed::gn_direction(hg15, hb15, b15, e15, tangent, out, path);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> es(c.H);
+  cond = es.eigenvalues().maxCoeff() / es.eigenvalues().minCoeff();
   if (rc != 0) return -1;
-  Eigen::Matrix4d Hq;
-  k = 0;
-  for (int i = 0; i < 4; ++i)
-    for (int j = i; j < 4; ++j) Hq(i, j) = Hq(j, i) = static_cast<double>(h[k++]);
-  const Eigen::Vector4d x = Hq.llt().solve(Eigen::Vector4d(static_cast<double>(r[0]), static_cast<double>(r[1]),
-                                                           static_cast<double>(r[2]), static_cast<double>(r[3])))
-                                .normalized();
-  const Eigen::Vector4d y = Eigen::Vector4d(static_cast<double>(out[0]), static_cast<double>(out[1]),
-                                            static_cast<double>(out[2]), static_cast<double>(out[3]))
-                                .normalized();
-  return std::acos(std::min(1.0, x.dot(y)));  // same sign required: det > 0
+  Eigen::Vector4d ref = c.H.llt().solve(c.rhs);
+  if (tangent) ref -= c.q.dot(ref) * c.q;
+  const Eigen::Vector4d z(static_cast<double>(out[0]), static_cast<double>(out[1]),
+                          static_cast<double>(out[2]), static_cast<double>(out[3]));
+  const Eigen::Vector4d got = marg::quat_mul<double>(c.q, z).normalized();
+  return std::acos(std::min(1.0, got.dot(ref.normalized())));  // same sign required: det > 0
 }
 
 TEST(FixedGaussNewton, DirectionMatchesDoubleSolve) {
   std::mt19937_64 rng(5);
-  double worst_fast = 0, worst_precise = 0, worst_auto = 0, worst_auto_ill = 0;
+  using P = marg::AgofFixed::GnPath;
+  // Worst error over the condition number: the inputs are 15-bit, so ~2^-15·cond is the floor.
+  double worst[2][3] = {};  // [tangent][fast, precise, auto]
+  double worst_ill = 0;
   for (int i = 0; i < 5000; ++i) {
-    Eigen::Matrix4d H;
-    Eigen::Vector4d rhs;
-    random_system(rng, H, rhs, 0.0);
-    int rc = 0;
-    const double ef = direction_error(H, rhs, marg::AgofFixed::GnPath::Fast, rc);
-    ASSERT_EQ(rc, 0);
-    const double ep = direction_error(H, rhs, marg::AgofFixed::GnPath::Precise, rc);
-    ASSERT_EQ(rc, 0);
-    worst_fast = std::max(worst_fast, ef);
-    worst_precise = std::max(worst_precise, ep);
-    worst_auto = std::max(worst_auto, direction_error(H, rhs, marg::AgofFixed::GnPath::Auto, rc));
+    const GnCase c = random_case(rng, 0.0, i % 2 ? 0.05 : 0.005);
+    for (int t = 0; t < 2; ++t) {
+      const P paths[3] = {P::Fast, P::Precise, P::Auto};
+      for (int p = 0; p < 3; ++p) {
+        int rc = 0;
+        double cond = 0;
+        const double e = gn_error(c, paths[p], t == 1, rc, cond);
+        ASSERT_EQ(rc, 0) << "case " << i << " cond " << cond;
+        worst[t][p] = std::max(worst[t][p], e / cond);
+      }
+    }
     // Field nearly vertical (heading barely observable, cond up to ~1e5): Auto goes precise.
-    random_system(rng, H, rhs, 30.0);
-    const double ea = direction_error(H, rhs, marg::AgofFixed::GnPath::Auto, rc);
-    ASSERT_EQ(rc, 0);
-    worst_auto_ill = std::max(worst_auto_ill, ea);
+    const GnCase ill = random_case(rng, 30.0, 0.05);
+    int rc = 0;
+    double cond = 0;
+    const double e = gn_error(ill, P::Auto, true, rc, cond);
+    // Beyond cond ~2^15·8 the 15-bit inputs no longer resolve the weak direction at all.
+    if (cond > 2.6e5) continue;
+    ASSERT_EQ(rc, 0) << "cond " << cond;
+    worst_ill = std::max(worst_ill, e / cond);
   }
-  std::printf("GN direction error vs double: fast %.2e rad, precise %.2e rad, auto %.2e rad, "
-              "auto (ill-conditioned) %.2e rad\n", worst_fast, worst_precise, worst_auto, worst_auto_ill);
-  EXPECT_LT(worst_fast, 0.2);       // the fast path alone: ~0.1 rad at cond ~1e3–1e4 (hence Auto)
-  EXPECT_LT(worst_auto, 1e-2);      // Auto re-solves the badly conditioned ones precisely
-  EXPECT_LT(worst_precise, 1e-5);
-  EXPECT_LT(worst_auto_ill, 1e-3);
+  std::printf("GN direction error / cond vs double 4x4 solve (full | tangent step): fast %.2e | %.2e, "
+              "precise %.2e | %.2e, auto %.2e | %.2e; ill-conditioned auto (tangent) %.2e\n",
+              worst[0][0], worst[1][0], worst[0][1], worst[1][1], worst[0][2], worst[1][2], worst_ill);
+  for (int t = 0; t < 2; ++t) {
+    EXPECT_LT(worst[t][2], 1e-3);  // Auto: within a small multiple of the 15-bit input floor
+    EXPECT_LT(worst[t][1], 1e-3);
+    EXPECT_LT(worst[t][0], 3e-2);  // the fast path alone degrades with conditioning (hence Auto)
+  }
+  EXPECT_LT(worst_ill, 1e-3);
 }
 
 TEST(FixedGaussNewton, SingularAndZeroCases) {
   i64 out[4];
-  const i64 zero_h[10] = {};
-  const i64 rhs[4] = {1, 2, 3, 4};
-  EXPECT_EQ(marg::AgofFixed::gn_direction(zero_h, rhs, out), 1);
-  // Rank 1: H = v vᵀ.
-  const i64 v[4] = {3, 1, -2, 5};
-  i64 h1[10];
-  int k = 0;
-  for (int i = 0; i < 4; ++i)
-    for (int j = i; j < 4; ++j) h1[k++] = v[i] * v[j] * (i64{1} << 20);
-  EXPECT_EQ(marg::AgofFixed::gn_direction(h1, rhs, out), 1);
-  // Identity with a zero rhs: no direction.
-  const i64 eye[10] = {1 << 26, 0, 0, 0, 1 << 26, 0, 0, 1 << 26, 0, 1 << 26};
-  const i64 rz[4] = {0, 0, 0, 0};
-  EXPECT_EQ(marg::AgofFixed::gn_direction(eye, rz, out), 2);
-  EXPECT_EQ(marg::AgofFixed::gn_direction(eye, rhs, out), 0);
-  EXPECT_TRUE(out[0] > 0 && out[1] == 2 * out[0] && out[2] == 3 * out[0] && out[3] == 4 * out[0]);
-  // Not PSD (off-diagonal larger than the diagonal).
-  const i64 bad[10] = {1 << 20, 1 << 22, 0, 0, 1 << 20, 0, 0, 1 << 20, 0, 1 << 20};
-  EXPECT_EQ(marg::AgofFixed::gn_direction(bad, rhs, out), 1);
+  const i32 up[3] = {0, 0, 32768};
+  const i32 north[3] = {32768, 0, 0};
+  const i32 e[6] = {100, -200, 0, 50, 300, -20};
+  const i32 ez[6] = {};
+  // A field along gravity: the heading is unobservable, the system singular.
+  EXPECT_EQ(marg::AgofFixed::gn_direction(up, up, up, e, true, out), 1);
+  EXPECT_EQ(marg::AgofFixed::gn_direction(up, up, up, e, false, out), 1);
+  // Zero residual: no direction.
+  EXPECT_EQ(marg::AgofFixed::gn_direction(up, north, north, ez, true, out), 2);
+  // At identity with a horizontal field: T = diag(1, 2, 1), v = 0, a = ¼, so z_v ∝ T⁻¹ρ with
+  // ρ = −(h_g × ε_g + h_b × ε_b).
+  ASSERT_EQ(marg::AgofFixed::gn_direction(up, north, north, e, true, out), 0);
+  const double rho[3] = {-(0 * 0 - 32768.0 * -200) - 0, -(32768.0 * 100 - 0) - (0 - 32768.0 * -20),
+                         0 - (32768.0 * 300 - 0)};
+  const double ref[3] = {rho[0] / 1, rho[1] / 2, rho[2] / 1};
+  const double n_out = std::hypot(std::hypot(static_cast<double>(out[1]), static_cast<double>(out[2])), static_cast<double>(out[3]));
+  const double n_ref = std::hypot(std::hypot(ref[0], ref[1]), ref[2]);
+  EXPECT_EQ(out[0], 0);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(static_cast<double>(out[1 + i]) / n_out, ref[i] / n_ref, 1e-4) << i;
 }
 
 }  // namespace

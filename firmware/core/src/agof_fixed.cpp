@@ -53,17 +53,12 @@ void rotation(const i32 (&q)[4], Rot& r) {
 /// out = R v (or Rᵀ v) in v's units times 2^extra, v any int32 vector: v is brought to a
 /// 15-bit mantissa first so every product is 16×16.
 void rotate(const Rot& r, const i32 (&v)[3], bool transpose, int extra, i64 (&out)[3]) {
-  const i64 vv[3] = {v[0], v[1], v[2]};
-  i32 m[3];
-  int sh = 0;
-  if (!fx::block15<3>(vv, m, sh)) {
-    out[0] = out[1] = out[2] = 0;
-    return;
-  }
+  // int32 × Q15 entries: exact mul32x16 products (two MULS each on M0), exact int64 sums.
+  const int cj = transpose ? 3 : 1;
   for (int i = 0; i < 3; ++i) {
-    i64 acc = 0;
-    for (int j = 0; j < 3; ++j) acc += mul16(transpose ? r.r15[3 * j + i] : r.r15[3 * i + j], m[j]);
-    out[i] = rshr64(acc, 15 - sh - extra);
+    const i32* row = r.r15 + (transpose ? i : 3 * i);
+    const i64 acc = fx::mul32x16(v[0], row[0]) + fx::mul32x16(v[1], row[cj]) + fx::mul32x16(v[2], row[2 * cj]);
+    out[i] = rshr64(acc, 15 - extra);
   }
 }
 
@@ -74,31 +69,35 @@ void predict(const Rot& r, const i32 (&d15)[3], i64 (&h)[3]) {
            mul16(r.r15[6 + i], d15[2]);
 }
 
-/// ∂h/∂q (3×4), the float core's jacobian() term for term, Q13 from Q15 q and d. In int32:
-/// the products are taken to Q27 first, where every partial sum stays below 2^30 (|J| ≤ 4
-/// for unit q and d); in int64 the doubled terms would be folded into × (−2) multiplies,
-/// which Thumb-1 compilers turn into __aeabi_lmul calls.
-void jacobian(const i32 (&q)[4], const i32 (&d)[3], i32 (&j)[6][4], int row0) {
-  i32 p[4][3];
-  for (int a = 0; a < 4; ++a)
-    for (int b = 0; b < 3; ++b) p[a][b] = static_cast<i32>(rshr64(mul16(q[a], d[b]), 3));  // Q27
-  enum { W = 0, X = 1, Y = 2, Z = 3, DX = 0, DY = 1, DZ = 2 };
-  const i32 e[3][4] = {
-      {2 * (p[Z][DY] - p[Y][DZ]), 2 * (p[Y][DY] + p[Z][DZ]),
-       2 * (-2 * p[Y][DX] + p[X][DY] - p[W][DZ]), 2 * (-2 * p[Z][DX] + p[W][DY] + p[X][DZ])},
-      {2 * (p[X][DZ] - p[Z][DX]), 2 * (p[Y][DX] - 2 * p[X][DY] + p[W][DZ]),
-       2 * (p[X][DX] + p[Z][DZ]), 2 * (-p[W][DX] - 2 * p[Z][DY] + p[Y][DZ])},
-      {2 * (p[Y][DX] - p[X][DY]), 2 * (p[Z][DX] - p[W][DY] - 2 * p[X][DZ]),
-       2 * (p[W][DX] + p[Z][DY] - 2 * p[Y][DZ]), 2 * (p[X][DX] + p[Y][DY])}};
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 4; ++c) j[row0 + r][c] = fx::clamp32(rshr32(e[r][c], 27 - qfmt::kJac), fx::kOneQ15);
-}
-
-/// |v|, same units as v (64-bit squares: the gates compare norms at full Q16 resolution).
+/// |v|, same units as v, exact to the rounding (64-bit squares: initialisation and the
+/// re-learning of the field reference).
 i64 norm3(const i32 (&v)[3]) {
   u64 s = 0;
   for (int i = 0; i < 3; ++i) s += static_cast<u64>(mul64(v[i], v[i]));  // < 3·2^62
   return static_cast<i64>(fx::isqrt64(s));
+}
+
+/// |v| to 2^-16 relative, from a 15-bit block mantissa and a 32-bit square root: for the
+/// per-sample diagnostics (the gate decisions use norm_within(), which is exact).
+i64 norm3_fast(const i32 (&v)[3]) {
+  i32 w[3];
+  int sh = 0;
+  if (!fx::block_bits32<3>(v, w, sh, 15)) return 0;
+  u32 s = 0;
+  for (int i = 0; i < 3; ++i) s += static_cast<u32>(mul16(w[i], w[i]));  // ≤ 3·2^30
+  return rshr64(static_cast<i64>(fx::isqrt32(s)), -sh);
+}
+
+/// ||v| − c| ≤ gate, decided exactly on the squares (no square root): (c − gate)² ≤ |v|² ≤
+/// (c + gate)², all in the units of v squared.
+bool norm_within(const i32 (&v)[3], i32 c, i32 gate) {
+  u64 s = 0;
+  for (int i = 0; i < 3; ++i) s += static_cast<u64>(mul64(v[i], v[i]));
+  const i64 lo = static_cast<i64>(c) - gate, hi = static_cast<i64>(c) + gate;
+  if (hi <= 0) return false;
+  const u64 hi2 = hi > fx::kI32Max ? ~static_cast<u64>(0) : static_cast<u64>(mul64(static_cast<i32>(hi), static_cast<i32>(hi)));
+  const u64 lo2 = lo <= 0 ? 0 : static_cast<u64>(mul64(static_cast<i32>(lo), static_cast<i32>(lo)));
+  return s >= lo2 && s <= hi2;
 }
 
 /// |v|² < thr² without 64-bit products: any component ≥ thr decides at once, otherwise
@@ -132,30 +131,29 @@ bool vector_ok(const i32 (&v)[3], bool valid, i32 range) {
   return true;
 }
 
-/// a ⊗ b of two Q15 quaternions, Q30 result (only for the bias feedback, where 15 bits do).
-void qmul15(const i32 (&a)[4], const i32 (&b)[4], i64 (&o)[4]) {
-  o[0] = static_cast<i64>(mul16(a[0], b[0])) - mul16(a[1], b[1]) - mul16(a[2], b[2]) - mul16(a[3], b[3]);
-  o[1] = static_cast<i64>(mul16(a[0], b[1])) + mul16(a[1], b[0]) + mul16(a[2], b[3]) - mul16(a[3], b[2]);
-  o[2] = static_cast<i64>(mul16(a[0], b[2])) - mul16(a[1], b[3]) + mul16(a[2], b[0]) + mul16(a[3], b[1]);
-  o[3] = static_cast<i64>(mul16(a[0], b[3])) + mul16(a[1], b[2]) - mul16(a[2], b[1]) + mul16(a[3], b[0]);
+/// q + q ⊗ t (Q30 q, Q29 t = [t₀, θ]), Q30 result in int64. The gyro integration keeps
+/// 30-bit operands on both sides: 12 64-bit products for a pure t, 16 otherwise (a 15-bit θ
+/// mantissa would make a ~2^-16 scale-factor error per step, which adds up over many turns).
+void quat_step(const QuatQ30& q, const i32 (&t)[4], i64 (&o)[4]) {
+  const i32 w = q.c[0], x = q.c[1], y = q.c[2], z = q.c[3];
+  const i32 tx = t[1], ty = t[2], tz = t[3];
+  i64 inc[4] = {-mul64(x, tx) - mul64(y, ty) - mul64(z, tz),
+                mul64(w, tx) + mul64(y, tz) - mul64(z, ty),
+                mul64(w, ty) - mul64(x, tz) + mul64(z, tx),
+                mul64(w, tz) + mul64(x, ty) - mul64(y, tx)};
+  if (t[0] != 0)
+    for (int i = 0; i < 4; ++i) inc[i] += mul64(q.c[i], t[0]);
+  for (int i = 0; i < 4; ++i) o[i] = static_cast<i64>(q.c[i]) + rshr64(inc[i], qfmt::kTheta);
 }
 
-/// q + q ⊗ [0, θ] (Q30 q, Q29 θ), Q30 result in int64. The gyro integration keeps 30-bit
-/// operands on both sides: 12 64-bit products (a 15-bit θ mantissa would make a ~2^-16
-/// scale-factor error per step, which adds up over many turns).
 void gyro_step(const QuatQ30& q, const i32 (&th)[3], i64 (&o)[4]) {
-  const i32 w = q.c[0], x = q.c[1], y = q.c[2], z = q.c[3];
-  const i32 tx = th[0], ty = th[1], tz = th[2];
-  const i64 inc[4] = {-mul64(x, tx) - mul64(y, ty) - mul64(z, tz),
-                      mul64(w, tx) + mul64(y, tz) - mul64(z, ty),
-                      mul64(w, ty) - mul64(x, tz) + mul64(z, tx),
-                      mul64(w, tz) + mul64(x, ty) - mul64(y, tx)};
-  for (int i = 0; i < 4; ++i) o[i] = static_cast<i64>(q.c[i]) + rshr64(inc[i], qfmt::kTheta);
+  const i32 t[4] = {0, th[0], th[1], th[2]};
+  quat_step(q, t, o);
 }
 
 bool normalise_into(const i64 (&v)[4], QuatQ30& q) {
   i32 out[4];
-  if (!fx::unit30<4>(v, out)) return false;
+  if (!fx::renorm30<4>(v, out)) return false;
   for (int i = 0; i < 4; ++i) q.c[i] = out[i];
   return true;
 }
@@ -243,109 +241,256 @@ MargSampleQ sample_from_raw(const RawMargSample& raw, const RawScales& scales) {
 
 namespace {
 
-/// adj(H)·rhs by Laplace expansion in complementary 2×2 minors of rows (0,1) and (2,3), on a
-/// block-floating-point copy of H. Fast (kPrecise = false): 15-bit entries, every minor
-/// exact in int32, cofactors by mul32x16, adj and rhs rounded to 15 bits, 16×16 products:
-/// no 64-bit multiply. Precise: 29-bit entries, 64-bit products, minors rounded to 30 bits,
-/// adj and rhs to 30 bits. det is row 0 of H times column 0 of the rounded adj (its sign
-/// decides positive definiteness; its size, against the ~2^(2·bits) of a well-conditioned
-/// H, is the fast path's conditioning indicator).
+/// value·2^shift in K-bit mantissas (block floating point), all-zero → false.
+template <std::size_t N>
+bool blk(const i64 (&v)[N], i32 (&m)[N], int& shift, int bits) {
+  return fx::block_bits<N>(v, m, shift, bits);
+}
+
+/// The float core's gn_direction() in integers (see there for the derivation): the 4×4
+/// system in the basis [q, q⊗e_i] reduced to the 3×3 Schur complement S = aT − v vᵀ,
+/// solved by its adjugate. kPrecise = false: 15-bit mantissas, every product 16×16 (the
+/// adjugate's minors exact in int32, applied by mul32x16): no 64-bit multiply. Precise:
+/// 29-bit mantissas and 64-bit products. det = det(S) on the mantissa scale (fast path:
+/// ≤ 2^45), the conditioning indicator.
 template <bool kPrecise>
-int adjugate_solve(const i64 h[10], const i64 rhs[4], i64 out[4], i64& det) {
-  constexpr int kBits = kPrecise ? 29 : 15;
-  constexpr i64 kMax = (static_cast<i64>(1) << kBits) - 1;
-  constexpr int kRound = kPrecise ? 30 : 15;  // mantissa of adj and rhs
-  for (int i = 0; i < 4; ++i) out[i] = 0;
-  det = 0;
-  // For a PSD matrix no entry exceeds the largest diagonal one, which sets the exponent;
-  // every entry then has |a| ≤ 2^kBits − 1 (fast: each minor |ab − cd| < 2^31).
-  const i64 d01 = h[0] > h[4] ? h[0] : h[4];
-  const i64 d23 = h[7] > h[9] ? h[7] : h[9];
-  const i64 m = d01 > d23 ? d01 : d23;
-  if (m <= 0) return 1;
-  for (int i = 0; i < 10; ++i)
-    if (fx::abs64(h[i]) > m) return 1;  // |off-diagonal| > max diagonal: not PSD
-  int sh = fx::block_shift(static_cast<u64>(m), kBits);
-  if (rshr64(m, sh) > kMax) ++sh;
-  i32 a[4][4];
-  const int idx[4][4] = {{0, 1, 2, 3}, {1, 4, 5, 6}, {2, 5, 7, 8}, {3, 6, 8, 9}};
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) a[r][c] = static_cast<i32>(rshr64(h[idx[r][c]], sh));
+int schur_solve(const i32 hg[3], const i32 hb[3], const i32 db[3], const i32 e[6], bool tangent,
+                i64 out[4], i64& det) {
+  constexpr int K = kPrecise ? 29 : 15;
   const auto prod = [](i32 x, i32 y) -> i64 {
     if constexpr (kPrecise) return mul64(x, y);
     else return mul16(x, y);
   };
-  const auto minor = [&](int r0, int r1, int c0, int c1) {
-    return prod(a[r0][c0], a[r1][c1]) - prod(a[r1][c0], a[r0][c1]);
+  for (int i = 0; i < 4; ++i) out[i] = 0;
+  det = 0;
+  const i32 dg[3] = {0, 0, fx::kOneQ15};
+  // Exact Q28 / Q30 sums of 16×16 products of the Q15 inputs (u = h − d in Q14).
+  i32 ug[3], ub[3];
+  for (int i = 0; i < 3; ++i) {
+    ug[i] = rshr32(static_cast<i64>(hg[i]) - dg[i], 1);
+    ub[i] = rshr32(static_cast<i64>(hb[i]) - db[i], 1);
+  }
+  i64 a28 = static_cast<i64>(1) << 26;  // ¼
+  i64 r0 = 0;                            // ρ₀ = Σ u·ε, Q14·e
+  for (int i = 0; i < 3; ++i) {
+    a28 += static_cast<i64>(mul16(ug[i], ug[i])) + mul16(ub[i], ub[i]);
+    r0 += static_cast<i64>(mul16(ug[i], e[i])) + mul16(ub[i], e[3 + i]);
+  }
+  const auto cross = [](const i32* x, const i32* y, int i) -> i64 {
+    const int j = (i + 1) % 3, k = (i + 2) % 3;
+    return static_cast<i64>(mul16(x[j], y[k])) - mul16(x[k], y[j]);
   };
-  // s0..s5 from rows (0,1), c1..c5 from rows (2,3) (c0 only enters the lower triangle).
-  const i64 mn[11] = {minor(0, 1, 0, 1), minor(0, 1, 0, 2), minor(0, 1, 0, 3), minor(0, 1, 1, 2),
-                      minor(0, 1, 1, 3), minor(0, 1, 2, 3), minor(2, 3, 0, 2), minor(2, 3, 0, 3),
-                      minor(2, 3, 1, 2), minor(2, 3, 1, 3), minor(2, 3, 2, 3)};
-  i32 k[11];
+  i64 av30[4] = {fx::shl64(a28, 2), 0, 0, 0};  // a, v = Σ h × d (Q30)
+  i64 rr30[4] = {fx::shl64(r0, 1), 0, 0, 0};  // ρ₀, ρ = −Σ h × ε on one scale (Q15·e)
+  for (int i = 0; i < 3; ++i) {
+    av30[1 + i] = cross(hg, dg, i) + cross(hb, db, i);
+    rr30[1 + i] = -(cross(hg, e, i) + cross(hb, e + 3, i));
+  }
+  // T = Σ(|h|² I − h hᵀ), Q30, upper triangle 00 01 02 11 12 22.
+  const int ti[6] = {0, 0, 0, 1, 1, 2}, tj[6] = {0, 1, 2, 1, 2, 2};
+  i64 t30[6];
+  for (int n = 0; n < 6; ++n) {
+    const int i = ti[n], j = tj[n];
+    if (i == j) {
+      const int p = (i + 1) % 3, r = (i + 2) % 3;
+      t30[n] = static_cast<i64>(mul16(hg[p], hg[p])) + mul16(hg[r], hg[r]) + mul16(hb[p], hb[p]) + mul16(hb[r], hb[r]);
+    } else {
+      t30[n] = -(static_cast<i64>(mul16(hg[i], hg[j])) + mul16(hb[i], hb[j]));
+    }
+  }
+  i32 av[4], t[6], rr[4];
+  int s_av = 0, s_t = 0, s_r = 0;
+  (void)blk<4>(av30, av, s_av, K);  // a ≥ ¼: never zero
+  if (!blk<6>(t30, t, s_t, K)) return 1;
+  if (!blk<4>(rr30, rr, s_r, K)) return 2;
+  // S = aT − vvᵀ: the two products on the larger of their two exponents.
+  const int ep = s_av + s_t, eq = 2 * s_av;
+  const int es = ep > eq ? ep : eq;
+  i64 s64[6];
+  for (int n = 0; n < 6; ++n)
+    s64[n] = rshr64(prod(av[0], t[n]), es - ep) - rshr64(prod(av[1 + ti[n]], av[1 + tj[n]]), es - eq);
+  i32 sm[6];
+  int s_s = 0;
+  if (!blk<6>(s64, sm, s_s, K)) return 1;
+  // ρ' = aρ − vρ₀ (both products on exponent s_av + s_r).
+  i64 rp64[3];
+  for (int i = 0; i < 3; ++i) rp64[i] = prod(av[0], rr[1 + i]) - prod(av[1 + i], rr[0]);
+  i32 rp[3];
+  int s_rp = 0;
+  if (!blk<3>(rp64, rp, s_rp, K)) return 2;
+  // Adjugate of S (symmetric): minors, then Sylvester (s00 > 0, leading 2×2 minor > 0, det > 0).
+  const i32 s00 = sm[0], s01 = sm[1], s02 = sm[2], s11 = sm[3], s12 = sm[4], s22 = sm[5];
+  const i64 c64[6] = {prod(s11, s22) - prod(s12, s12), prod(s02, s12) - prod(s01, s22),
+                      prod(s01, s12) - prod(s02, s11), prod(s00, s22) - prod(s02, s02),
+                      prod(s01, s02) - prod(s00, s12), prod(s00, s11) - prod(s01, s01)};
+  if (s00 <= 0 || c64[5] <= 0) return 1;
+  i32 c[6];
   if constexpr (kPrecise) {
-    int msh = 0;
-    (void)fx::block_bits<11>(mn, k, msh, 30);
+    int s_c = 0;
+    if (!blk<6>(c64, c, s_c, 30)) return 1;
   } else {
-    for (int i = 0; i < 11; ++i) k[i] = static_cast<i32>(mn[i]);  // exact, |k| < 2^31
+    // For a positive semi-definite S with |s| ≤ 2^15 every cofactor is within 2^30.
+    for (int n = 0; n < 6; ++n) {
+      if (fx::abs64(c64[n]) > (static_cast<i64>(1) << 30)) return 1;
+      c[n] = static_cast<i32>(c64[n]);
+    }
   }
-  const i32 s0 = k[0], s1 = k[1], s2 = k[2], s3 = k[3], s4 = k[4], s5 = k[5];
-  const i32 c1 = k[6], c2 = k[7], c3 = k[8], c4 = k[9], c5 = k[10];
-  const auto term = [](i32 minor_k, i32 entry) -> i64 {
-    if constexpr (kPrecise) return mul64(minor_k, entry);
-    else return mul32x16(minor_k, entry);
+  const auto cp = [](i32 cof, i32 x) -> i64 {
+    if constexpr (kPrecise) return mul64(cof, x);
+    else return fx::mul32x16(cof, x);
   };
-  const auto m3 = [&](i32 x0, i32 k0, i32 x1, i32 k1, i32 x2, i32 k2) {
-    return term(k0, x0) + term(k1, x1) + term(k2, x2);
-  };
-  // adj(H), upper triangle (symmetric for a symmetric H: the fast path is exact integer
-  // arithmetic, the precise one rounds all minors with one shared exponent).
-  const i64 b[10] = {
-      m3(a[1][1], c5, -a[1][2], c4, a[1][3], c3),   // 00
-      m3(-a[0][1], c5, a[0][2], c4, -a[0][3], c3),  // 01
-      m3(a[3][1], s5, -a[3][2], s4, a[3][3], s3),   // 02
-      m3(-a[2][1], s5, a[2][2], s4, -a[2][3], s3),  // 03
-      m3(a[0][0], c5, -a[0][2], c2, a[0][3], c1),   // 11
-      m3(-a[3][0], s5, a[3][2], s2, -a[3][3], s1),  // 12
-      m3(a[2][0], s5, -a[2][2], s2, a[2][3], s1),   // 13
-      m3(a[3][0], s4, -a[3][1], s2, a[3][3], s0),   // 22
-      m3(-a[2][0], s4, a[2][1], s2, -a[2][3], s0),  // 23
-      m3(a[2][0], s3, -a[2][1], s1, a[2][2], s0),   // 33
-  };
-  i32 bn[10];
-  int bsh = 0;
-  if (!fx::block_bits<10>(b, bn, bsh, kRound)) return 1;
-  const auto prod2 = [](i32 x, i32 y) -> i64 {
-    if constexpr (kPrecise) return mul64(x, y);
-    else return mul16(x, y);
-  };
-  for (int j = 0; j < 4; ++j) det += prod2(a[0][j], bn[idx[j][0]]);
+  det = cp(c[0], s00) + cp(c[1], s01) + cp(c[2], s02);
   if (det <= 0) return 1;
-  const i64 r64[4] = {rhs[0], rhs[1], rhs[2], rhs[3]};
-  i32 rn[4];
-  int rsh = 0;
-  if (!fx::block_bits<4>(r64, rn, rsh, kRound)) return 2;
-  for (int i = 0; i < 4; ++i) {
-    i64 acc = 0;
-    for (int j = 0; j < 4; ++j) acc += prod2(bn[idx[i][j]], rn[j]);
-    out[i] = acc;
+  const int ci[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
+  i64 y[3];
+  for (int i = 0; i < 3; ++i) y[i] = cp(c[ci[i][0]], rp[0]) + cp(c[ci[i][1]], rp[1]) + cp(c[ci[i][2]], rp[2]);
+  if (tangent) {
+    for (int i = 0; i < 3; ++i) out[1 + i] = y[i];
+    return 0;
   }
+  // Full step: [z₀, z_v] ∝ [det·ρ₀·2^G − v·y, a·y] (exponents worked out in docs/fixed-point.md).
+  i32 yk[3], dk[1];
+  int s_y = 0, s_d = 0;
+  if (!blk<3>(y, yk, s_y, K)) return 2;
+  const i64 d1[1] = {det};
+  (void)blk<1>(d1, dk, s_d, K);
+  const int sigma_s = s_s + es - 60, sigma_r = s_rp + s_av + s_r - 60;
+  const int g = s_d + (s_r - s_av + sigma_s - sigma_r) - s_y;
+  i64 x = prod(dk[0], rr[0]);
+  i64 vy = prod(av[1], yk[0]) + prod(av[2], yk[1]) + prod(av[3], yk[2]);
+  i64 ay[3] = {prod(av[0], yk[0]), prod(av[0], yk[1]), prod(av[0], yk[2])};
+  constexpr int kRoom = 60 - 2 * K;  // left shift that keeps |x| below 2^61
+  if (g >= 0) {
+    const int l = g < kRoom ? g : kRoom;
+    x = fx::shl64(x, l);
+    if (g > l) {
+      vy = rshr64(vy, g - l);
+      for (auto& v : ay) v = rshr64(v, g - l);
+    }
+  } else {
+    x = rshr64(x, -g > 62 ? 62 : -g);
+  }
+  out[0] = x - vy;
+  for (int i = 0; i < 3; ++i) out[1 + i] = ay[i];
+  return 0;
+}
+
+/// The fast path of schur_solve() in 32-bit arithmetic: fixed Q formats whose bounds are
+/// worked out below, 15-bit block mantissas found with 32-bit operations, every product 16×16
+/// (the adjugate applied by mul32x16); int64 only for det and the result. Same outputs and
+/// return codes as schur_solve<false>, with the residual given as 14-bit mantissas.
+int schur_fast(const i32 hg[3], const i32 hb[3], const i32 db[3], const i32 e[6], bool tangent,
+               i64 out[4], i64& det) {
+  using fx::block_bits32;
+  using fx::rshr_i32;
+  for (int i = 0; i < 4; ++i) out[i] = 0;
+  det = 0;
+  // u = h − d, Q14 (|u| ≤ 2^15): d_g = [0, 0, 1].
+  const i32 ug0 = rshr_i32(hg[0], 1), ug1 = rshr_i32(hg[1], 1), ug2 = rshr_i32(hg[2] - fx::kOneQ15, 1);
+  const i32 ub0 = rshr_i32(hb[0] - db[0], 1), ub1 = rshr_i32(hb[1] - db[1], 1), ub2 = rshr_i32(hb[2] - db[2], 1);
+  // a = |u_g|² + |u_b|² + ¼, Q26: each square ≤ 2^30 taken to Q26, a ≤ 8.25 < 2^3.05.
+  const i32 a26 = (1 << 24) + ((ug0 * ug0) >> 2) + ((ug1 * ug1) >> 2) + ((ug2 * ug2) >> 2) +
+                  ((ub0 * ub0) >> 2) + ((ub1 * ub1) >> 2) + ((ub2 * ub2) >> 2);
+  // ρ₀ = u·ε, Q14·e: |u| ≤ 2^15 and |ε| ≤ √3·2^14 per reference, so |ρ₀| ≤ 1.74·2^30.
+  const i32 r0 = ug0 * e[0] + ug1 * e[1] + ug2 * e[2] + ub0 * e[3] + ub1 * e[4] + ub2 * e[5];
+  // ρ = −(h_g × ε_g + h_b × ε_b), halved to Q14·e (each cross product ≤ √3·2^29).
+  i32 rr[4] = {r0,
+               -(((hg[1] * e[2] - hg[2] * e[1]) >> 1) + ((hb[1] * e[5] - hb[2] * e[4]) >> 1)),
+               -(((hg[2] * e[0] - hg[0] * e[2]) >> 1) + ((hb[2] * e[3] - hb[0] * e[5]) >> 1)),
+               -(((hg[0] * e[1] - hg[1] * e[0]) >> 1) + ((hb[0] * e[4] - hb[1] * e[3]) >> 1))};
+  // v = h_g × d_g + h_b × d_b, Q26 (|v| ≤ 2): h_g × e_z = (h_g,y, −h_g,x, 0).
+  const i32 avv[4] = {a26,
+                      (hg[1] << 11) + (((hb[1] * db[2]) >> 4) - ((hb[2] * db[1]) >> 4)),
+                      -(hg[0] << 11) + (((hb[2] * db[0]) >> 4) - ((hb[0] * db[2]) >> 4)),
+                      ((hb[0] * db[1]) >> 4) - ((hb[1] * db[0]) >> 4)};
+  // T = Σ(|h|² I − h hᵀ), Q29 (entries ≤ 2^30): 00 01 02 11 12 22.
+  const auto sq = [](i32 x) { return (x * x) >> 1; };
+  const auto pr = [](i32 x, i32 y) { return (x * y) >> 1; };
+  const i32 t29[6] = {sq(hg[1]) + sq(hg[2]) + sq(hb[1]) + sq(hb[2]), -(pr(hg[0], hg[1]) + pr(hb[0], hb[1])),
+                      -(pr(hg[0], hg[2]) + pr(hb[0], hb[2])),        sq(hg[0]) + sq(hg[2]) + sq(hb[0]) + sq(hb[2]),
+                      -(pr(hg[1], hg[2]) + pr(hb[1], hb[2])),        sq(hg[0]) + sq(hg[1]) + sq(hb[0]) + sq(hb[1])};
+  i32 av[4], t[6], r[4];
+  int s_av = 0, s_t = 0, s_r = 0;
+  (void)block_bits32<4>(avv, av, s_av, 15);  // a ≥ ¼: never zero
+  if (!block_bits32<6>(t29, t, s_t, 15)) return 1;
+  if (!block_bits32<4>(rr, r, s_r, 15)) return 2;
+  // S = aT − v vᵀ on absolute exponents (a, v: 2^(s_av−26); T: 2^(s_t−29)), each product
+  // brought to the larger exponent plus one, so the difference stays within 2^30.
+  const int ep = s_av + s_t - 55, eq = 2 * s_av - 52;
+  const int es = (ep > eq ? ep : eq) + 1;
+  const int dp = es - ep, dq = es - eq;
+  static constexpr int kTi[6] = {0, 0, 0, 1, 1, 2}, kTj[6] = {0, 1, 2, 1, 2, 2};
+  i32 s6[6];
+  for (int n = 0; n < 6; ++n)
+    s6[n] = rshr_i32(av[0] * t[n], dp) - rshr_i32(av[1 + kTi[n]] * av[1 + kTj[n]], dq);
+  i32 sm[6];
+  int s_s = 0;
+  if (!block_bits32<6>(s6, sm, s_s, 15)) return 1;
+  // ρ' = aρ − vρ₀, halved.
+  const i32 rp3[3] = {(av[0] * r[1] >> 1) - (av[1] * r[0] >> 1), (av[0] * r[2] >> 1) - (av[2] * r[0] >> 1),
+                      (av[0] * r[3] >> 1) - (av[3] * r[0] >> 1)};
+  i32 rp[3];
+  int s_rp = 0;
+  if (!block_bits32<3>(rp3, rp, s_rp, 15)) return 2;
+  // Adjugate (halved: every minor within 2^30), Sylvester's test, y = adj(S)·ρ'.
+  const i32 s00 = sm[0], s01 = sm[1], s02 = sm[2], s11 = sm[3], s12 = sm[4], s22 = sm[5];
+  const auto mn = [](i32 a, i32 b, i32 c, i32 d) { return ((a * b) >> 1) - ((c * d) >> 1); };
+  const i32 c00 = mn(s11, s22, s12, s12), c01 = mn(s02, s12, s01, s22), c02 = mn(s01, s12, s02, s11);
+  const i32 c11 = mn(s00, s22, s02, s02), c12 = mn(s01, s02, s00, s12), c22 = mn(s00, s11, s01, s01);
+  if (s00 <= 0 || c22 <= 0) return 1;
+  det = fx::mul32x16(c00, s00) + fx::mul32x16(c01, s01) + fx::mul32x16(c02, s02);
+  if (det <= 0) return 1;
+  const i64 y0 = fx::mul32x16(c00, rp[0]) + fx::mul32x16(c01, rp[1]) + fx::mul32x16(c02, rp[2]);
+  const i64 y1 = fx::mul32x16(c01, rp[0]) + fx::mul32x16(c11, rp[1]) + fx::mul32x16(c12, rp[2]);
+  const i64 y2 = fx::mul32x16(c02, rp[0]) + fx::mul32x16(c12, rp[1]) + fx::mul32x16(c22, rp[2]);
+  if (tangent) {
+    out[1] = y0;
+    out[2] = y1;
+    out[3] = y2;
+    return 0;
+  }
+  // Full step: [z₀, z_v] ∝ [det·ρ₀·2^g − v·y, a·y] (docs/fixed-point.md, "Gauss–Newton step").
+  const i64 y[3] = {y0, y1, y2};
+  i32 yk[3], dk[1];
+  int s_y = 0, s_d = 0;
+  if (!fx::block15<3>(y, yk, s_y)) return 2;
+  const i64 d1[1] = {det};
+  (void)fx::block15<1>(d1, dk, s_d);
+  const int sigma_s = s_s + es, sigma_r = s_rp + s_av + s_r - 39;
+  const int g = s_d + (sigma_s - sigma_r + s_r + 12 - s_av) - s_y;
+  i64 x = mul16(dk[0], r[0]);
+  i64 vy = static_cast<i64>(mul16(av[1], yk[0])) + mul16(av[2], yk[1]) + mul16(av[3], yk[2]);
+  i64 ay[3] = {mul16(av[0], yk[0]), mul16(av[0], yk[1]), mul16(av[0], yk[2])};
+  constexpr int kRoom = 30;
+  if (g >= 0) {
+    const int l = g < kRoom ? g : kRoom;
+    x = fx::shl64(x, l);
+    if (g > l) {
+      vy = rshr64(vy, g - l);
+      for (auto& v : ay) v = rshr64(v, g - l);
+    }
+  } else {
+    x = rshr64(x, -g > 62 ? 62 : -g);
+  }
+  out[0] = x - vy;
+  for (int i = 0; i < 3; ++i) out[1 + i] = ay[i];
   return 0;
 }
 
 }  // namespace
 
-int AgofFixed::gn_direction(const i64 h[10], const i64 rhs[4], i64 out[4], GnPath path) {
+int AgofFixed::gn_direction(const i32 h_g15[3], const i32 h_b15[3], const i32 d_b15[3],
+                            const i32 eps15[6], bool tangent, i64 out[4], GnPath path) {
   i64 det = 0;
   if (path != GnPath::Precise) {
-    const int rc = adjugate_solve<false>(h, rhs, out, det);
-    // A well-conditioned H gives det ≈ 2^28..2^30 on the fast path's scale; below
-    // 2^kFastDetMin (condition number above ~2^(30−kFastDetMin)) its 15-bit rounding errors
-    // would show in the direction, and a failure may be a near-singular H it cannot resolve.
+    const int rc = schur_fast(h_g15, h_b15, d_b15, eps15, tangent, out, det);
+    // A well-conditioned S gives det near 2^44 on the fast path's scale; below 2^kFastDetMin
+    // its 15-bit rounding would show in the direction (and a failure may be a near-singular
+    // S it cannot resolve): solve again on 29-bit mantissas.
     if (path == GnPath::Fast || rc == 2 || (rc == 0 && det >= (static_cast<i64>(1) << kFastDetMin)))
       return rc;
   }
-  return adjugate_solve<true>(h, rhs, out, det);
+  return schur_solve<true>(h_g15, h_b15, d_b15, eps15, tangent, out, det);
 }
 
 AgofFixed::AgofFixed(const AgofFixedSettings& settings) : settings_(settings) { reset(); }
@@ -510,14 +655,11 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
   rotation(q15, r);
 
   // 2. Adaptive measurement vectors. A, M and the predictions in Q30 (int64).
-  const i32 g_ref15[3] = {0, 0, fx::kOneQ15};
   const i64 h_g[3] = {r.r30[6], r.r30[7], r.r30[8]};  // h(q, [0,0,1]) = third row of R
   i64 A[3] = {h_g[0], h_g[1], h_g[2]};  // rejected: predicted gravity, rows carry no error
   if (acc_ok) {
-    const i64 an = norm3(s.acc);
-    const i64 err = an - g_norm_q16_;
-    diag_.acc_norm_error_q16 = sat32(err);
-    bool use = startup || settings_.acc_gate_q16 <= 0 || fx::abs64(err) <= settings_.acc_gate_q16;
+    diag_.acc_norm_error_q16 = sat32(norm3_fast(s.acc) - g_norm_q16_);
+    bool use = startup || settings_.acc_gate_q16 <= 0 || norm_within(s.acc, g_norm_q16_, settings_.acc_gate_q16);
     if (!use) {
       diag_.flags |= flag::kAccDisturbed;
       if (settings_.max_reject_us > 0 && acc_reject_us_ >= settings_.max_reject_us) {
@@ -527,8 +669,7 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
       }
     }
     i32 a15[3];
-    const i64 ain[3] = {acc_in[0], acc_in[1], acc_in[2]};
-    if (use && fx::unit15<3>(ain, a15)) {
+    if (use && fx::unit15_32<3>(acc_in, a15)) {
       for (int i = 0; i < 3; ++i) A[i] = fx::shl64(a15[i], 15);
       acc_reject_us_ = 0;
     } else {
@@ -542,12 +683,9 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
   i32 m_unit[3] = {0, 0, 0};
   bool mag_used = false;
   if (mag_ok && (s.mag_fresh || settings_.use_stale_mag)) {
-    const i64 mn = norm3(s.mag);
-    const i64 m64[3] = {s.mag[0], s.mag[1], s.mag[2]};
-    (void)fx::unit15<3>(m64, m_unit);  // mag_ok: not zero
-    const i64 err = mn - m0_norm_q16_;
-    diag_.mag_norm_error_q16 = sat32(err);
-    bool disturbed = settings_.mag_gate_q16 > 0 && fx::abs64(err) > settings_.mag_gate_q16;
+    (void)fx::unit15_32<3>(s.mag, m_unit);  // mag_ok: not zero
+    diag_.mag_norm_error_q16 = sat32(norm3_fast(s.mag) - m0_norm_q16_);
+    bool disturbed = settings_.mag_gate_q16 > 0 && !norm_within(s.mag, m0_norm_q16_, settings_.mag_gate_q16);
     if (startup) disturbed = false;
     if (disturbed) {
       diag_.flags |= flag::kMagDisturbed;
@@ -559,7 +697,7 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
         const i64 hz = static_cast<i64>(fx::isqrt64(static_cast<u64>(mul64(e0, e0)) + static_cast<u64>(mul64(e1, e1))));
         const i64 nb[3] = {hz, 0, e[2]};
         if (fx::unit15<3>(nb, b_ref_)) {
-          m0_norm_q16_ = sat32(mn);
+          m0_norm_q16_ = sat32(norm3(s.mag));
           for (int i = 0; i < 3; ++i) b15[i] = b_ref_[i];
           disturbed = false;
           diag_.flags |= flag::kRejectTimeout;
@@ -585,70 +723,39 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
   if (diag_.flags & flag::kAccRejected) ++counters_.acc_rejected;
   if (diag_.flags & flag::kMagRejected) ++counters_.mag_rejected;
 
-  // 3–4. Residual, Jacobian, H = JᵀJ + qqᵀ and Jᵀε (16×16 products, exact int64 sums).
+  // 3–4. Residual and the Gauss–Newton direction Δq = q ⊗ z (gn_direction(), the float
+  //      core's 3×3 form), from 15-bit predictions and a block-floating-point residual.
   i64 h_b[3];
   predict(r, b15, h_b);
   const i64 eps[6] = {h_g[0] - A[0], h_g[1] - A[1], h_g[2] - A[2],
                       h_b[0] - M[0], h_b[1] - M[1], h_b[2] - M[2]};
-  i32 e15[6];
+  i32 e14[6];
   int esh = 0;
-  i32 qdot_e[4] = {0, 0, 0, 0};  // Q15 unit, or zero: no correction
-  if (fx::block15<6>(eps, e15, esh)) {
-    i32 J[6][4];
-    jacobian(q15, g_ref15, J, 0);
-    jacobian(q15, b15, J, 3);
-    i64 H[10];
-    i64 rhs[4];
-    int k = 0;
-    for (int i = 0; i < 4; ++i) {
-      for (int j = i; j < 4; ++j) {
-        i64 acc = rshr64(mul16(q15[i], q15[j]), 30 - 2 * qfmt::kJac);  // qqᵀ, Q26
-        for (int row = 0; row < 6; ++row) acc += mul16(J[row][i], J[row][j]);
-        H[k++] = acc;
-      }
-      i64 acc = 0;
-      for (int row = 0; row < 6; ++row) acc += mul16(J[row][i], e15[row]);
-      rhs[i] = acc;
+  i32 x[4] = {0, 0, 0, 0};  // q̇_ε = q ⊗ x, Q15 unit, or zero: no correction
+  if (fx::block_bits<6>(eps, e14, esh, 14)) {
+    i32 hg15[3], hb15[3];
+    for (int i = 0; i < 3; ++i) {
+      hg15[i] = fx::clamp32(rshr32(h_g[i], 15), fx::kOneQ15);
+      hb15[i] = fx::clamp32(rshr32(h_b[i], 15), fx::kOneQ15);
     }
-    i64 dq[4];
-    const int rc = gn_direction(H, rhs, dq);
+    i64 z[4];
+    const int rc = gn_direction(hg15, hb15, b15, e14, settings_.tangent_step, z);
     if (rc == 1) {
       diag_.flags |= flag::kSolveFailed;
       ++counters_.solve_failed;
     } else if (rc == 0) {
-      if (settings_.tangent_step) {
-        // Remove the component along q: dq − (q·dq) q, on a 15-bit mantissa of dq.
-        i32 d15[4];
-        int dsh = 0;
-        if (fx::block15<4>(dq, d15, dsh)) {
-          i64 p = 0;
-          for (int i = 0; i < 4; ++i) p += mul16(q15[i], d15[i]);  // (q·dq) · 2^15
-          const i32 p32 = rshr32(p, 1);
-          i64 t[4];
-          u64 tmax = 0;
-          for (int i = 0; i < 4; ++i) {
-            t[i] = fx::shl64(d15[i], 15) - rshr64(mul32x16(p32, q15[i]), 14);
-            const u64 a = static_cast<u64>(fx::abs64(t[i]));
-            tmax = a > tmax ? a : tmax;
-          }
-          // A tangent part below 2^-12 of the step is rounding noise: no direction (the
-          // float core's |Δq| ≤ 1e-9 case).
-          if (tmax >= (static_cast<u64>(1) << 17)) (void)fx::unit15<4>(t, qdot_e);
-        }
-      } else {
-        (void)fx::unit15<4>(dq, qdot_e);
-      }
+      (void)fx::unit15<4>(z, x);  // z = 0 (no direction) leaves x zero
     }
   }
 
-  // 5. Simplified fusion: q ← normalise(q + q ⊗ [0, θ] − β Δt q̇_ε).
+  // 5. Simplified fusion: q ← normalise(q + q ⊗ ([0, θ] − β Δt x)).
   const i32 beta_dt = startup ? startup_beta_dt_q30_ : beta_dt_q30_;
   diag_.gain_q24 = startup ? settings_.startup_beta_q24 : settings_.beta_q24;
-  i32 q_prev15[4];
-  for (int i = 0; i < 4; ++i) q_prev15[i] = q15[i];
+  i32 step[4];  // Q29
+  step[0] = -rshr32(mul32x16(beta_dt, x[0]), 16);
+  for (int i = 0; i < 3; ++i) step[1 + i] = fx::sub_sat(theta[i], rshr32(mul32x16(beta_dt, x[1 + i]), 16));
   i64 qn[4];
-  gyro_step(q_, theta, qn);
-  for (int i = 0; i < 4; ++i) qn[i] -= rshr64(mul32x16(beta_dt, qdot_e[i]), 15);
+  quat_step(q_, step, qn);
   (void)normalise_into(qn, q_);  // all-zero is unreachable; the previous state is kept then
 
   // 6. Gyro bias: rest detection (low-passed gyro) or ω_e = vec(2 q* ⊗ q̇_ε), b += ζ ω_e Δt.
@@ -677,11 +784,9 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
       bias_[i] = sat32(fx::clamp64(nb, settings_.max_bias_q30));
     }
   } else {
-    const i32 conj[4] = {q_prev15[0], -q_prev15[1], -q_prev15[2], -q_prev15[3]};
-    i64 we[4];
-    qmul15(conj, qdot_e, we);  // Q30; ω_e = 2·vec
+    // ω_e = vec(2 q* ⊗ q ⊗ x) = 2 vec(x), Q30
     for (int i = 0; i < 3; ++i) {
-      const i64 nb = bias_[i] + zeta_dt_.mul(sat32(2 * we[i + 1]));
+      const i64 nb = bias_[i] + zeta_dt_.mul(sat32(fx::shl64(x[1 + i], 16)));
       bias_[i] = sat32(fx::clamp64(nb, settings_.max_bias_q30));
     }
   }

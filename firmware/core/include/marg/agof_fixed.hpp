@@ -19,8 +19,8 @@
 //   norms |a|, |g|, |m|, |m₀|, gates   int32  16   as the sample
 //   unit vectors (A, M, b_ref, M_prev) int32  15   ±1 (|x| ≤ 2^15)  3.1e-5
 //   R(q), h(q,d), ε (GN inputs)        int32  30 from 15-bit operands (16×16 products)
-//   Jacobian J                         int32  13   ±4               1.2e-4
-//   JᵀJ + qqᵀ, Jᵀε; the 4×4 adjugate   int64 exact sums, then 15-bit block floating point
+//   h(q,d) for the GN step, h − d       int32  15 / 14                  3.1e-5 / 6.1e-5
+//   a, v, T, ρ (the 3×3 GN system)     int64 exact sums, then 15-bit block floating point
 //   GN direction q̇_ε (unit)            int32  15   ±1               3.1e-5
 //   gains β, startup β                 int32  24   ±128 /s
 //   ζ                                  int32  30   ±2 /s
@@ -57,7 +57,6 @@ constexpr int kAcc = 16;
 constexpr int kAccLp = 20;
 constexpr int kMag = 16;
 constexpr int kUnit = 15;
-constexpr int kJac = 13;
 constexpr int kGain = 24;
 constexpr int kZeta = 30;
 constexpr int kDt = 30;
@@ -196,19 +195,24 @@ class AgofFixed {
   [[nodiscard]] const std::int32_t* mag_reference() const { return b_ref_; }
 
   /// How gn_direction solves: Auto = the fast 32-bit-product path, falling back to the
-  /// precise 64-bit one when the fast path's determinant says H is badly conditioned.
+  /// precise 64-bit one when the fast path's determinant says S is badly conditioned.
   enum class GnPath : std::uint8_t { Auto, Fast, Precise };
-  /// Fast-path determinant (15-bit scale, ≈ 2^28..2^30 when well conditioned) below which
-  /// Auto re-solves on the precise path.
-  static constexpr int kFastDetMin = 22;
+  /// Fast-path determinant (≤ 2^44, near 2^43 when well conditioned) below which Auto
+  /// re-solves on the precise path.
+  static constexpr int kFastDetMin = 37;
 
-  /// The Gauss–Newton direction from H = JᵀJ + qqᵀ (10 entries, row-major upper triangle
-  /// 00 01 02 03 11 12 13 22 23 33, any common scale) and rhs = Jᵀε (any scale): out ∝
-  /// adj(H)·rhs = det(H)·H⁻¹·rhs, only its direction is meaningful. Returns 0 on success,
-  /// 1 when H is not positive definite (solve failed), 2 when rhs is zero (no direction).
-  /// Public for the tests, which check it against a double-precision solve.
-  [[nodiscard]] static int gn_direction(const std::int64_t h[10], const std::int64_t rhs[4],
-                                        std::int64_t out[4], GnPath path = GnPath::Auto);
+  /// The Gauss–Newton direction Δq = (JᵀJ + qqᵀ)⁻¹ Jᵀε as Δq ∝ q ⊗ z (the float core's
+  /// Agof::gn_direction(), same reduction to a 3×3 system), from the Q15 predictions
+  /// h_g = h(q, [0,0,1]) and h_b = h(q, d_b), the Q15 field reference d_b and the residuals
+  /// ε = h − measurement (gravity rows, then field rows) as mantissas on any common scale
+  /// with |ε_i| ≤ 2^14 (the fast path's bounds rely on it).
+  /// out ∝ z with a positive factor; `tangent`: only z's vector part (out[0] = 0), which is
+  /// the direction of the tangent step. Returns 0 on success, 1 when the system is not
+  /// positive definite (solve failed), 2 when ε is zero (no direction). Public for the tests,
+  /// which check it against a double-precision 4×4 solve.
+  [[nodiscard]] static int gn_direction(const std::int32_t h_g15[3], const std::int32_t h_b15[3],
+                                        const std::int32_t d_b15[3], const std::int32_t eps14[6],
+                                        bool tangent, std::int64_t out[4], GnPath path = GnPath::Auto);
 
  private:
   bool try_initialise(const MargSampleQ& s, bool acc_ok, bool mag_ok);

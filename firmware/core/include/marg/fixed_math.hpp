@@ -6,7 +6,8 @@
 //   mul16      |a|,|b| ≤ 2^15, product in int32: one MULS.
 //   mul32x16   int32 × (|b| ≤ 2^15), exact int64 result: two MULS (split of a into 16-bit
 //              halves), no library call. On other targets one widening multiply.
-//   mul64      int32 × int32 → int64: __aeabi_lmul on M0 (~40 cycles). Used only where the
+//   mul64      int32 × int32 → int64: four MULS and the 64-bit adds on M0, inline (the
+//              compiler would call the generic 64×64 __aeabi_lmul). Used only where the
 //              accuracy needs 30-bit × 30-bit operands (see docs/fixed-point.md).
 // Every helper is exact or rounds in one documented way, so a result is the same bits on
 // every compiler and target (bit-exact replay).
@@ -73,6 +74,45 @@ constexpr i32 kOneQ15 = 1 << 15;
   return n + static_cast<int>(x);
 }
 
+/// Number of significant bits of a 32-bit x (0 for 0), in 32-bit operations.
+[[nodiscard]] constexpr int bit_length32(u32 x) {
+  int n = 0;
+  if (x >> 16) { n += 16; x >>= 16; }
+  if (x >> 8) { n += 8; x >>= 8; }
+  if (x >> 4) { n += 4; x >>= 4; }
+  if (x >> 2) { n += 2; x >>= 2; }
+  if (x >> 1) { n += 1; x >>= 1; }
+  return n + static_cast<int>(x);
+}
+
+/// rshr64(v, s) for int32 v in 32-bit operations (same bits): v / 2^s rounded to nearest,
+/// ties toward +∞, as ((v >> (s−1)) + 1) >> 1; s ≤ 0 is an exact left shift (caller keeps it
+/// in range), s ≥ 32 gives the rounding of a value below one (0).
+[[nodiscard]] constexpr i32 rshr_i32(i32 v, int s) {
+  if (s <= 0) return static_cast<i32>(static_cast<u32>(v) << -s);
+  if (s > 31) return 0;
+  return ((v >> (s - 1)) + 1) >> 1;
+}
+
+/// block_bits() for int32 values in 32-bit operations: out[i] = round(v[i] / 2^shift) with
+/// the largest |out| in [2^(bits−1), 2^bits]. False (out zero, shift 0) for all-zero v.
+template <std::size_t N>
+[[nodiscard]] constexpr bool block_bits32(const i32 (&v)[N], i32 (&out)[N], int& shift, int bits) {
+  u32 m = 0;
+  for (std::size_t i = 0; i < N; ++i) {
+    const u32 a = uabs32(v[i]);
+    m = a > m ? a : m;
+  }
+  shift = 0;
+  if (m == 0) {
+    for (std::size_t i = 0; i < N; ++i) out[i] = 0;
+    return false;
+  }
+  shift = bit_length32(m) - bits;
+  for (std::size_t i = 0; i < N; ++i) out[i] = rshr_i32(v[i], shift);
+  return true;
+}
+
 /// 16×16 → 32: both operands must satisfy |x| ≤ 2^15 (then |a·b| ≤ 2^30).
 [[nodiscard]] constexpr i32 mul16(i32 a, i32 b) { return a * b; }
 
@@ -94,8 +134,24 @@ constexpr i32 kOneQ15 = 1 << 15;
 #endif
 }
 
-/// int32 × int32 → int64 (the costly one on M0).
-[[nodiscard]] constexpr i64 mul64(i32 a, i32 b) { return static_cast<i64>(a) * b; }
+/// int32 × int32 → exact int64 from four 16×16 products: a = ah·2^16 + al, b = bh·2^16 + bl
+/// with al, bl ∈ [0, 2^16): |ah·bh| ≤ 2^30, |ah·bl|, |al·bh| < 2^31 and al·bl < 2^32 (unsigned).
+[[nodiscard]] constexpr i64 mul64_split(i32 a, i32 b) {
+  const i32 ah = a >> 16, bh = b >> 16;
+  const u32 al = static_cast<u32>(a) & 0xFFFFu, bl = static_cast<u32>(b) & 0xFFFFu;
+  const i64 mid = static_cast<i64>(ah * static_cast<i32>(bl)) + static_cast<i64>(static_cast<i32>(al) * bh);
+  return shl64(static_cast<i64>(ah * bh), 32) + shl64(mid, 16) + static_cast<i64>(al * bl);
+}
+
+/// int32 × int32 → int64. On ARMv6-M (no SMULL) the split form: four MULS inline instead of
+/// a call to the generic 64×64 __aeabi_lmul; one widening multiply elsewhere. Exact either way.
+[[nodiscard]] constexpr i64 mul64(i32 a, i32 b) {
+#if defined(__ARM_ARCH_6M__)
+  return mul64_split(a, b);
+#else
+  return static_cast<i64>(a) * b;
+#endif
+}
 
 /// floor(√x), bit by bit (no multiply, no divide); rounded to nearest when `nearest`.
 [[nodiscard]] constexpr u64 isqrt64(u64 x, bool nearest = true) {
@@ -112,6 +168,25 @@ constexpr i32 kOneQ15 = 1 << 15;
     bit >>= 2;
   }
   // rem = x − root²; round up when x > root² + root, i.e. √x ≥ root + ½.
+  if (nearest && rem > root) ++root;
+  return root;
+}
+
+/// floor(√x) for 32-bit x, rounded to nearest when `nearest` (the same digit-by-digit method
+/// in 32-bit registers: the cheap one on a 32-bit core).
+[[nodiscard]] constexpr u32 isqrt32(u32 x, bool nearest = true) {
+  u32 rem = x, root = 0;
+  u32 bit = 1u << 30;
+  while (bit > rem) bit >>= 2;
+  while (bit != 0) {
+    if (rem >= root + bit) {
+      rem -= root + bit;
+      root = (root >> 1) + bit;
+    } else {
+      root >>= 1;
+    }
+    bit >>= 2;
+  }
   if (nearest && rem > root) ++root;
   return root;
 }
@@ -146,20 +221,15 @@ template <std::size_t N>
   return block_bits<N>(v, out, shift, 15);
 }
 
-/// Unit vector with 15-bit precision: out = round(2^15 · v/|v|) (Q15, |out[i]| ≤ 2^15).
-/// All products 16×16; one 32-bit division (the reciprocal of |v|). False for v = 0.
+/// 2^15 · w/|w| from 15-bit mantissas w (|w_i| ≤ 2^15, not all zero): 16×16 products, a
+/// 32-bit square root and one 32-bit division (the reciprocal of |w|).
 template <std::size_t N>
-[[nodiscard]] constexpr bool unit15(const i64 (&v)[N], i32 (&out)[N]) {
+constexpr void unit15_of_mantissas(const i32 (&w)[N], i32 (&out)[N]) {
   static_assert(N <= 4, "sum of squares kept below 2^33");
-  i32 w[N] = {};
-  int sh = 0;
-  if (!block15<N>(v, w, sh)) {
-    for (std::size_t i = 0; i < N; ++i) out[i] = 0;
-    return false;
-  }
   u64 n2 = 0;
   for (std::size_t i = 0; i < N; ++i) n2 += static_cast<u64>(static_cast<i64>(mul16(w[i], w[i])));
-  const u32 n = static_cast<u32>(isqrt64(n2));  // ∈ [2^14, 2^16]
+  // n2 ≤ N·2^30 ≤ 2^32, and 2^32 only when all four mantissas are ±2^15 (then |w| = 2^16).
+  const u32 n = n2 > 0xFFFFFFFFu ? (1u << 16) : isqrt32(static_cast<u32>(n2));  // ∈ [2^14, 2^16]
   const u32 r = (static_cast<u32>(1) << 31) / n;  // 2^31/|w| ∈ [2^15, 2^17]
   for (std::size_t i = 0; i < N; ++i) {
     // |w|·r ≤ 2^15 · 2^17 = 2^32: unsigned; 2^15·w/|w| = w·r / 2^16.
@@ -167,6 +237,32 @@ template <std::size_t N>
     const i32 mag = static_cast<i32>((p + (1u << 15)) >> 16);
     out[i] = w[i] < 0 ? -mag : mag;
   }
+}
+
+/// Unit vector with 15-bit precision: out = round(2^15 · v/|v|) (Q15, |out[i]| ≤ 2^15).
+/// False for v = 0.
+template <std::size_t N>
+[[nodiscard]] constexpr bool unit15(const i64 (&v)[N], i32 (&out)[N]) {
+  i32 w[N] = {};
+  int sh = 0;
+  if (!block15<N>(v, w, sh)) {
+    for (std::size_t i = 0; i < N; ++i) out[i] = 0;
+    return false;
+  }
+  unit15_of_mantissas<N>(w, out);
+  return true;
+}
+
+/// unit15() for an int32 vector, in 32-bit operations up to the normalisation.
+template <std::size_t N>
+[[nodiscard]] constexpr bool unit15_32(const i32 (&v)[N], i32 (&out)[N]) {
+  i32 w[N] = {};
+  int sh = 0;
+  if (!block_bits32<N>(v, w, sh, 15)) {
+    for (std::size_t i = 0; i < N; ++i) out[i] = 0;
+    return false;
+  }
+  unit15_of_mantissas<N>(w, out);
   return true;
 }
 
@@ -200,6 +296,34 @@ template <std::size_t N>
     out[i] = sat32(w[i] < 0 ? -mag : mag);
   }
   return true;
+}
+
+/// Unit quaternion (or vector) from a nearly unit Q30 one, as after one integration step:
+/// with e = |v|² − 1, 1/|v| = 1 − e/2 + 3e²/8 − 5e³/16 + O(e⁴), which for |e| < 2^-7 is within
+/// 2^-29 of the exact value; ten 64-bit products, no square root and no division. Anything
+/// farther from unit length goes through unit30(). False for v = 0.
+template <std::size_t N>
+[[nodiscard]] constexpr bool renorm30(const i64 (&v)[N], i32 (&out)[N]) {
+  static_assert(N <= 4, "sum of squares below 2^64");
+  constexpr i64 kLim = static_cast<i64>(1) << 31;
+  bool near = true;
+  for (std::size_t i = 0; i < N; ++i) near = near && v[i] < kLim && v[i] > -kLim;
+  if (near) {
+    u64 n2 = 0;  // Q60, < 4·2^62
+    for (std::size_t i = 0; i < N; ++i) n2 += static_cast<u64>(mul64(static_cast<i32>(v[i]), static_cast<i32>(v[i])));
+    const u64 one = static_cast<u64>(1) << 60;
+    const u64 lim = static_cast<u64>(1) << 53;  // |e| < 2^-7
+    if (n2 < one + lim && n2 + lim > one) {
+      const i32 e = static_cast<i32>(rshr64(static_cast<i64>(n2 - one), 30));  // Q30, |e| ≤ 2^23
+      const i32 e2 = static_cast<i32>(rshr64(mul64(e, e), 30));
+      const i32 e3 = static_cast<i32>(rshr64(mul64(e2, e), 30));
+      const i32 r = kOneQ30 - static_cast<i32>(rshr64(e, 1)) + static_cast<i32>(rshr64(3 * static_cast<i64>(e2), 3)) -
+                    static_cast<i32>(rshr64(5 * static_cast<i64>(e3), 4));
+      for (std::size_t i = 0; i < N; ++i) out[i] = sat32(rshr64(mul64(static_cast<i32>(v[i]), r), 30));
+      return true;
+    }
+  }
+  return unit30<N>(v, out);
 }
 
 /// A coefficient in [0, 2) held as a 15-bit mantissa and a shift (c = m / 2^sh), so that
