@@ -68,7 +68,6 @@ Agof::Agof(const AgofSettings& settings)
 
 void Agof::reset() {
   q_ = quat_identity<float>();
-  q_gyro_ = quat_identity<float>();
   acc_lp_ = mag_lp_ = Vec3::Zero();
   rest_gyr_lp_ = rest_acc_lp_ = Vec3::Zero();
   rest_us_ = 0;
@@ -170,9 +169,8 @@ bool Agof::try_initialise(const MargSample& s, bool acc_ok, bool mag_ok) {
   Quat q0;
   if (!triad_nwu<float>(s.acc, s.mag, q0)) return false;
   q_ = q0;
-  q_gyro_ = q0;
-  acc_lp_ = rotate_to_earth<float>(q0, s.acc);
-  mag_lp_ = rotate_to_earth<float>(q0, s.mag);
+  acc_lp_ = s.acc;
+  mag_lp_ = s.mag;
   rest_gyr_lp_ = s.gyr.allFinite() ? s.gyr : Vec3::Zero();
   rest_acc_lp_ = s.acc;
   rest_us_ = 0;
@@ -234,22 +232,33 @@ UpdateStatus Agof::update(const MargSample& s) {
   // 1. Gyro with bias removed (q̇_ω = ½ q ⊗ [0, ω_c] enters the fusion below).
   const Vec3 wc = gyr - bias_;
 
-  // Optional low-pass of acc/mag in the strapdown frame (see AgofSettings::acc_lp_tau_s).
+  // Optional low-pass of acc/mag in a gyro-only (strapdown) frame (AgofSettings::acc_lp_tau_s),
+  // kept in this sample's sensor frame: the strapdown frame advances by Δq ∝ [1, θ] with
+  // θ = ω_c Δt/2 each sample, so a vector fixed in it moves in the sensor frame by R(Δq)ᵀ,
+  //   v ← v − 2 (θ × v − θ × (θ × v)) / (1 + |θ|²)   (exact for the normalised Δq).
+  // The same state as integrating a strapdown quaternion and rotating there and back, at a
+  // fraction of the cost (no quaternion to renormalise, no rotation matrices).
   Vec3 acc_in = s.acc;
   Vec3 mag_in = s.mag;
   if (settings_.acc_lp_tau_s > 0.0f || settings_.mag_lp_tau_s > 0.0f) {
-    q_gyro_ = (q_gyro_ + 0.5f * quat_mul<float>(q_gyro_, quat_pure<float>(wc)) * dt).normalized();
+    const Vec3 th = (0.5f * dt) * wc;
+    const float r = 2.0f / (1.0f + th.squaredNorm());
+    const auto advance = [&th, r](Vec3& v) {
+      const Vec3 p = th.cross(v);
+      const Vec3 n = v - r * (p - th.cross(p));
+      if (n.allFinite()) v = n;  // an absurd (overflowing) rate does not poison the state
+    };
+    advance(acc_lp_);
+    advance(mag_lp_);
     if (settings_.acc_lp_tau_s > 0.0f && acc_ok) {
-      const Vec3 a_i = rotate_to_earth<float>(q_gyro_, s.acc);
       const float tau = startup ? kStartupLpTau : settings_.acc_lp_tau_s;
-      acc_lp_ += (dt / (tau + dt)) * (a_i - acc_lp_);
-      acc_in = rotate_to_sensor<float>(q_gyro_, acc_lp_);
+      acc_lp_ += (dt / (tau + dt)) * (s.acc - acc_lp_);
+      acc_in = acc_lp_;
     }
     if (settings_.mag_lp_tau_s > 0.0f && mag_ok && (s.mag_fresh || settings_.use_stale_mag)) {
-      const Vec3 m_i = rotate_to_earth<float>(q_gyro_, s.mag);
       const float tau = startup ? kStartupLpTau : settings_.mag_lp_tau_s;
-      mag_lp_ += (dt / (tau + dt)) * (m_i - mag_lp_);
-      mag_in = rotate_to_sensor<float>(q_gyro_, mag_lp_);
+      mag_lp_ += (dt / (tau + dt)) * (s.mag - mag_lp_);
+      mag_in = mag_lp_;
     }
   }
 

@@ -146,9 +146,37 @@ void quat_step(const QuatQ30& q, const i32 (&t)[4], i64 (&o)[4]) {
   for (int i = 0; i < 4; ++i) o[i] = static_cast<i64>(q.c[i]) + rshr64(inc[i], qfmt::kTheta);
 }
 
-void gyro_step(const QuatQ30& q, const i32 (&th)[3], i64 (&o)[4]) {
-  const i32 t[4] = {0, th[0], th[1], th[2]};
-  quat_step(q, t, o);
+/// A vector of the strapdown-frame low-pass, in the sensor frame, carried into the next
+/// sample's sensor frame (the float core's formula): with Δq ∝ [1, θ] (θ Q29),
+///   v ← v − r (p − θ × p),  p = θ × v,  r = 2 / (1 + |θ|²).
+/// θ enters as a 15-bit block mantissa (the exact mul32x16 products with the Q20 vector),
+/// r as a series in |θ|² (below 2^-8; above, one division).
+void advance_lp(const i32 (&th)[3], i32 (&v)[3]) {
+  i32 t[3];
+  int sh = 0;
+  if (!fx::block_bits32<3>(th, t, sh, 15)) return;  // no rotation
+  const int back = 29 - sh;                           // θ = t · 2^(sh − 29); ≥ 13
+  const auto cross = [&t, back](const i32 (&a)[3], i32 (&o)[3]) {
+    o[0] = rshr32(fx::mul32x16(a[2], t[1]) - fx::mul32x16(a[1], t[2]), back);
+    o[1] = rshr32(fx::mul32x16(a[0], t[2]) - fx::mul32x16(a[2], t[0]), back);
+    o[2] = rshr32(fx::mul32x16(a[1], t[0]) - fx::mul32x16(a[0], t[1]), back);
+  };
+  i32 p[3], p2[3];
+  cross(v, p);
+  cross(p, p2);
+  const u32 t2 = static_cast<u32>(mul16(t[0], t[0])) + static_cast<u32>(mul16(t[1], t[1])) +
+                 static_cast<u32>(mul16(t[2], t[2]));  // |θ|² · 2^(58 − 2 sh), ≤ 3·2^30
+  const i64 t2q = rshr64(static_cast<i64>(t2), 28 - 2 * sh);  // Q30
+  i32 r29;  // 2/(1 + |θ|²) in Q29 = 1/(1 + |θ|²) in Q30
+  if (t2q < (static_cast<i64>(1) << 22)) {
+    const i32 x = static_cast<i32>(t2q);
+    const i32 x2 = static_cast<i32>(rshr64(mul64(x, x), 30));
+    const i32 x3 = static_cast<i32>(rshr64(mul64(x2, x), 30));
+    r29 = fx::kOneQ30 - x + x2 - x3;  // error below 2^-31
+  } else {
+    r29 = sat32(fx::div_round(static_cast<i64>(1) << 60, (static_cast<i64>(1) << 30) + t2q));
+  }
+  for (int i = 0; i < 3; ++i) v[i] = fx::sub_sat(v[i], rshr32(mul64(fx::sub_sat(p[i], p2[i]), r29), 29));
 }
 
 bool normalise_into(const i64 (&v)[4], QuatQ30& q) {
@@ -382,12 +410,11 @@ int schur_solve(const i32 hg[3], const i32 hb[3], const i32 db[3], const i32 e[6
 int schur_fast(const i32 hg[3], const i32 hb[3], const i32 db[3], const i32 e[6], bool tangent,
                i64 out[4], i64& det) {
   using fx::block_bits32;
-  using fx::rshr_i32;
   for (int i = 0; i < 4; ++i) out[i] = 0;
   det = 0;
   // u = h − d, Q14 (|u| ≤ 2^15): d_g = [0, 0, 1].
-  const i32 ug0 = rshr_i32(hg[0], 1), ug1 = rshr_i32(hg[1], 1), ug2 = rshr_i32(hg[2] - fx::kOneQ15, 1);
-  const i32 ub0 = rshr_i32(hb[0] - db[0], 1), ub1 = rshr_i32(hb[1] - db[1], 1), ub2 = rshr_i32(hb[2] - db[2], 1);
+  const i32 ug0 = rshr32(hg[0], 1), ug1 = rshr32(hg[1], 1), ug2 = rshr32(hg[2] - fx::kOneQ15, 1);
+  const i32 ub0 = rshr32(hb[0] - db[0], 1), ub1 = rshr32(hb[1] - db[1], 1), ub2 = rshr32(hb[2] - db[2], 1);
   // a = |u_g|² + |u_b|² + ¼, Q26: each square ≤ 2^30 taken to Q26, a ≤ 8.25 < 2^3.05.
   const i32 a26 = (1 << 24) + ((ug0 * ug0) >> 2) + ((ug1 * ug1) >> 2) + ((ug2 * ug2) >> 2) +
                   ((ub0 * ub0) >> 2) + ((ub1 * ub1) >> 2) + ((ub2 * ub2) >> 2);
@@ -422,7 +449,7 @@ int schur_fast(const i32 hg[3], const i32 hb[3], const i32 db[3], const i32 e[6]
   static constexpr int kTi[6] = {0, 0, 0, 1, 1, 2}, kTj[6] = {0, 1, 2, 1, 2, 2};
   i32 s6[6];
   for (int n = 0; n < 6; ++n)
-    s6[n] = rshr_i32(av[0] * t[n], dp) - rshr_i32(av[1 + kTi[n]] * av[1 + kTj[n]], dq);
+    s6[n] = rshr32(av[0] * t[n], dp) - rshr32(av[1 + kTi[n]] * av[1 + kTj[n]], dq);
   i32 sm[6];
   int s_s = 0;
   if (!block_bits32<6>(s6, sm, s_s, 15)) return 1;
@@ -497,7 +524,6 @@ AgofFixed::AgofFixed(const AgofFixedSettings& settings) : settings_(settings) { 
 
 void AgofFixed::reset() {
   q_ = QuatQ30{};
-  q_gyro_ = QuatQ30{};
   for (int i = 0; i < 3; ++i) {
     acc_lp_[i] = rest_gyr_lp_[i] = rest_acc_lp_[i] = 0;
     bias_[i] = 0;
@@ -540,15 +566,12 @@ bool AgofFixed::try_initialise(const MargSampleQ& s, bool acc_ok, bool mag_ok) {
   QuatQ30 q0;
   if (!triad_q30(s.acc, s.mag, q0)) return false;
   q_ = q0;
-  q_gyro_ = q0;
   i32 q15[4];
   q15_of(q0, q15);
   Rot r;
   rotation(q15, r);
-  i64 a_e[3];
-  rotate(r, s.acc, false, qfmt::kAccLp - qfmt::kAcc, a_e);
   for (int i = 0; i < 3; ++i) {
-    acc_lp_[i] = sat32(a_e[i]);
+    acc_lp_[i] = sat32(fx::shl64(s.acc[i], qfmt::kAccLp - qfmt::kAcc));
     rest_gyr_lp_[i] = (s.valid & MargSampleQ::kGyrValid) ? sat32(fx::shl64(s.gyr[i], qfmt::kRestGyr - qfmt::kGyr)) : 0;
     rest_acc_lp_[i] = sat32(fx::shl64(s.acc[i], qfmt::kAccLp - qfmt::kAcc));
   }
@@ -625,27 +648,18 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
     theta[i] = rshr32(mul64(wc, dt_q30_), qfmt::kGyr + qfmt::kDt - qfmt::kTheta + 1);
   }
 
-  // Low-pass of the accelerometer in the strapdown frame (AgofSettings::acc_lp_tau_s).
+  // Low-pass of the accelerometer in the strapdown frame (AgofSettings::acc_lp_tau_s), kept
+  // in the sensor frame as the float core does it (advance_lp()).
   i32 acc_in[3] = {s.acc[0], s.acc[1], s.acc[2]};
   if (settings_.acc_lp_tau_us > 0) {
-    i64 qg[4];
-    gyro_step(q_gyro_, theta, qg);
-    (void)normalise_into(qg, q_gyro_);
+    advance_lp(theta, acc_lp_);
     if (acc_ok) {
-      i32 g15[4];
-      q15_of(q_gyro_, g15);
-      Rot rg;
-      rotation(g15, rg);
-      i64 a_i[3];
-      rotate(rg, s.acc, false, qfmt::kAccLp - qfmt::kAcc, a_i);
+      const Coef& k = startup ? k_acc_lp_startup_ : k_acc_lp_;  // shorter τ in start-up
       for (int i = 0; i < 3; ++i) {
-        const i32 ai = sat32(a_i[i]);
-        const Coef& k = startup ? k_acc_lp_startup_ : k_acc_lp_;  // shorter τ in start-up
-        acc_lp_[i] = sat32(acc_lp_[i] + k.mul(fx::sub_sat(ai, acc_lp_[i])));
+        const i32 a20 = sat32(fx::shl64(s.acc[i], qfmt::kAccLp - qfmt::kAcc));
+        acc_lp_[i] = sat32(acc_lp_[i] + k.mul(fx::sub_sat(a20, acc_lp_[i])));
+        acc_in[i] = acc_lp_[i];  // Q20: only its direction is used
       }
-      i64 back[3];
-      rotate(rg, acc_lp_, true, 0, back);
-      for (int i = 0; i < 3; ++i) acc_in[i] = sat32(back[i]);  // Q20: only its direction is used
     }
   }
 
@@ -727,12 +741,13 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
   //      core's 3×3 form), from 15-bit predictions and a block-floating-point residual.
   i64 h_b[3];
   predict(r, b15, h_b);
-  const i64 eps[6] = {h_g[0] - A[0], h_g[1] - A[1], h_g[2] - A[2],
-                      h_b[0] - M[0], h_b[1] - M[1], h_b[2] - M[2]};
+  // ε in Q29 (|ε| ≤ 2 per component: within int32), then 14-bit mantissas.
+  const i32 eps[6] = {rshr32(h_g[0] - A[0], 1), rshr32(h_g[1] - A[1], 1), rshr32(h_g[2] - A[2], 1),
+                      rshr32(h_b[0] - M[0], 1), rshr32(h_b[1] - M[1], 1), rshr32(h_b[2] - M[2], 1)};
   i32 e14[6];
   int esh = 0;
   i32 x[4] = {0, 0, 0, 0};  // q̇_ε = q ⊗ x, Q15 unit, or zero: no correction
-  if (fx::block_bits<6>(eps, e14, esh, 14)) {
+  if (fx::block_bits32<6>(eps, e14, esh, 14)) {
     i32 hg15[3], hb15[3];
     for (int i = 0; i < 3; ++i) {
       hg15[i] = fx::clamp32(rshr32(h_g[i], 15), fx::kOneQ15);

@@ -148,9 +148,8 @@ class Agof {
 
   AgofSettings settings_;
   Quat q_ = quat_identity<float>();
-  Quat q_gyro_ = quat_identity<float>();  ///< sensor → strapdown frame (gyro only)
-  Vec3 acc_lp_ = Vec3::Zero();             ///< low-passed accelerometer, strapdown frame
-  Vec3 mag_lp_ = Vec3::Zero();             ///< low-passed magnetometer, strapdown frame
+  Vec3 acc_lp_ = Vec3::Zero();  ///< low-passed accelerometer (strapdown-frame filter), sensor frame
+  Vec3 mag_lp_ = Vec3::Zero();  ///< low-passed magnetometer (strapdown-frame filter), sensor frame
   Vec3 rest_gyr_lp_ = Vec3::Zero();        ///< rest detector: low-passed gyro, sensor frame
   Vec3 rest_acc_lp_ = Vec3::Zero();        ///< rest detector: low-passed accelerometer
   // Durations are counted in whole µs from the time stamps (a float sum of Δt drifts off an

@@ -7,13 +7,13 @@
 // Q formats (value = integer / 2^Q; the full table with the reasons is docs/fixed-point.md):
 //
 //   quantity                           type   Q    range            LSB
-//   quaternion q, strapdown q_gyro     int32  30   ±2               9.3e-10
+//   quaternion q                       int32  30   ±2               9.3e-10
 //   gyro rate in the sample, ω − b     int32  20   ±2048 rad/s      9.5e-7 rad/s
 //   half rotation step θ = ω Δt / 2    int32  29   ±4 rad           1.9e-9 rad
 //   gyro bias b                        int32  30   ±2 rad/s         9.3e-10 rad/s
 //   rest detector gyro low-pass        int32  24   ±128 rad/s       6.0e-8 rad/s
 //   accelerometer in the sample        int32  16   ±32768 m/s²      1.5e-5 m/s²
-//   accelerometer low-passes (earth,   int32  20   ±2048 m/s²       9.5e-7 m/s²
+//   accelerometer low-passes (strapd.,  int32  20   ±2048 m/s²       9.5e-7 m/s²
 //     rest detector)
 //   magnetometer in the sample         int32  16   ±32768 µT        1.5e-5 µT
 //   norms |a|, |g|, |m|, |m₀|, gates   int32  16   as the sample
@@ -220,8 +220,7 @@ class AgofFixed {
 
   AgofFixedSettings settings_;
   QuatQ30 q_{};
-  QuatQ30 q_gyro_{};                        ///< sensor → strapdown frame (gyro only)
-  std::int32_t acc_lp_[3] = {0, 0, 0};      ///< Q20, strapdown frame
+  std::int32_t acc_lp_[3] = {0, 0, 0};      ///< Q20, strapdown-frame low-pass in the sensor frame
   std::int32_t rest_gyr_lp_[3] = {0, 0, 0}; ///< Q24, sensor frame
   std::int32_t rest_acc_lp_[3] = {0, 0, 0}; ///< Q20, sensor frame
   std::int64_t rest_us_ = 0;

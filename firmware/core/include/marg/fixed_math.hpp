@@ -33,11 +33,25 @@ constexpr i32 kI32Min = -kI32Max - 1;
 constexpr i32 kOneQ30 = 1 << 30;
 constexpr i32 kOneQ15 = 1 << 15;
 
+/// v saturated to int32. Written on the two 32-bit halves (v fits when its high word is the
+/// sign extension of its low word): a few instructions on a 32-bit core instead of two
+/// 64-bit comparisons.
 [[nodiscard]] constexpr i32 sat32(i64 v) {
-  return v > kI32Max ? kI32Max : (v < kI32Min ? kI32Min : static_cast<i32>(v));
+  const i32 lo = static_cast<i32>(static_cast<u32>(static_cast<u64>(v)));
+  const i32 hi = static_cast<i32>(v >> 32);
+  if (hi == (lo >> 31)) return lo;
+  return hi < 0 ? kI32Min : kI32Max;
 }
-[[nodiscard]] constexpr i32 add_sat(i32 a, i32 b) { return sat32(static_cast<i64>(a) + b); }
-[[nodiscard]] constexpr i32 sub_sat(i32 a, i32 b) { return sat32(static_cast<i64>(a) - b); }
+[[nodiscard]] constexpr i32 add_sat(i32 a, i32 b) {
+  i32 r = 0;
+  if (__builtin_add_overflow(a, b, &r)) return b > 0 ? kI32Max : kI32Min;
+  return r;
+}
+[[nodiscard]] constexpr i32 sub_sat(i32 a, i32 b) {
+  i32 r = 0;
+  if (__builtin_sub_overflow(a, b, &r)) return b < 0 ? kI32Max : kI32Min;
+  return r;
+}
 [[nodiscard]] constexpr i64 abs64(i64 v) { return v < 0 ? -v : v; }  // callers keep v > INT64_MIN
 [[nodiscard]] constexpr u32 uabs32(i32 v) {
   return v < 0 ? static_cast<u32>(0u - static_cast<u32>(v)) : static_cast<u32>(v);
@@ -50,12 +64,20 @@ constexpr i32 kOneQ15 = 1 << 15;
   return static_cast<i64>(static_cast<u64>(v) << s);
 }
 
-/// v / 2^s rounded to nearest, ties toward +∞ (s ≥ 1; s ≤ 0 is an exact left shift).
+/// v / 2^s rounded to nearest, ties toward +∞ (s ≥ 1; s ≤ 0 is an exact left shift). As
+/// ((v >> (s−1)) + 1) >> 1, which is floor((v + 2^(s−1)) / 2^s) without its overflow and
+/// with one variable shift (a library-length sequence on Thumb-1) instead of two.
 [[nodiscard]] constexpr i64 rshr64(i64 v, int s) {
   if (s <= 0) return shl64(v, -s);
-  return (v + (static_cast<i64>(1) << (s - 1))) >> s;
+  return ((v >> (s - 1)) + 1) >> 1;
 }
 [[nodiscard]] constexpr i32 rshr32(i64 v, int s) { return sat32(rshr64(v, s)); }
+/// The same for an int32 value, in 32-bit operations (same bits as the int64 form).
+[[nodiscard]] constexpr i32 rshr32(i32 v, int s) {
+  if (s <= 0) return sat32(shl64(v, -s));
+  if (s > 31) return 0;  // |v| < 2^31 ≤ 2^(s−1): rounds to 0
+  return ((v >> (s - 1)) + 1) >> 1;
+}
 
 /// n / d rounded to nearest (ties away from zero), d > 0.
 [[nodiscard]] constexpr i64 div_round(i64 n, i64 d) {
@@ -85,15 +107,6 @@ constexpr i32 kOneQ15 = 1 << 15;
   return n + static_cast<int>(x);
 }
 
-/// rshr64(v, s) for int32 v in 32-bit operations (same bits): v / 2^s rounded to nearest,
-/// ties toward +∞, as ((v >> (s−1)) + 1) >> 1; s ≤ 0 is an exact left shift (caller keeps it
-/// in range), s ≥ 32 gives the rounding of a value below one (0).
-[[nodiscard]] constexpr i32 rshr_i32(i32 v, int s) {
-  if (s <= 0) return static_cast<i32>(static_cast<u32>(v) << -s);
-  if (s > 31) return 0;
-  return ((v >> (s - 1)) + 1) >> 1;
-}
-
 /// block_bits() for int32 values in 32-bit operations: out[i] = round(v[i] / 2^shift) with
 /// the largest |out| in [2^(bits−1), 2^bits]. False (out zero, shift 0) for all-zero v.
 template <std::size_t N>
@@ -109,7 +122,7 @@ template <std::size_t N>
     return false;
   }
   shift = bit_length32(m) - bits;
-  for (std::size_t i = 0; i < N; ++i) out[i] = rshr_i32(v[i], shift);
+  for (std::size_t i = 0; i < N; ++i) out[i] = rshr32(v[i], shift);
   return true;
 }
 
@@ -341,8 +354,19 @@ struct Coef {
     c.sh = q - s;
     return c;
   }
-  /// round(c · x) as int64.
-  [[nodiscard]] constexpr i64 mul(i32 x) const { return rshr64(mul32x16(x, m), sh); }
+  /// c · x rounded, as int64. For c < 2^-1 (sh ≥ 16, the low-pass and bias gains) in 32-bit
+  /// operations: with x = xh·2^16 + xl, c·x = (xh·m + xl·m/2^16) / 2^(sh−16), the low half
+  /// rounded first, then the sum (within one LSB of round(c·x); no 64-bit shift, which is a
+  /// long sequence on Thumb-1). Otherwise exactly round(c·x) from the 64-bit product.
+  [[nodiscard]] constexpr i64 mul(i32 x) const {
+    if (sh >= 16) {
+      const i32 xh = x >> 16;
+      const u32 xl = static_cast<u32>(x) & 0xFFFFu;
+      const i32 lo = static_cast<i32>((xl * static_cast<u32>(m) + 0x8000u) >> 16);  // xl·m < 2^31
+      return rshr32(static_cast<i32>(xh * m + lo), sh - 16);  // |xh·m| ≤ 2^30
+    }
+    return rshr64(mul32x16(x, m), sh);
+  }
 };
 
 }  // namespace marg::fx
