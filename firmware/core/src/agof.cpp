@@ -2,6 +2,7 @@
 #include "marg/agof.hpp"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 
 namespace marg {
@@ -62,7 +63,8 @@ Agof::Agof(const AgofSettings& settings)
       startup_us_(seconds_to_us(settings.startup_s)),
       max_reject_us_(seconds_to_us(settings.max_reject_s)),
       rest_time_us_(seconds_to_us(settings.rest_time_s)),
-      max_dt_us_(seconds_to_us(settings.max_dt_s)) {
+      // Δt is at most ~35 min (int32 µs): larger settings are clamped to that.
+      max_dt_us_(std::min<std::int64_t>(seconds_to_us(settings.max_dt_s), 2147483647)) {
   reset();
 }
 
@@ -219,7 +221,9 @@ UpdateStatus Agof::update(const MargSample& s) {
     ++(ts == UpdateStatus::BadTime ? counters_.bad_time : counters_.bad_gyro);
     return diag_.status = ts;
   }
-  const float dt = static_cast<float>(dt_us) * 1e-6f;
+  // 0 < Δt ≤ max_dt here, so the µs count fits int32 (a single VCVT, where int64 → float is a
+  // library call on 32-bit cores).
+  const float dt = static_cast<float>(static_cast<std::int32_t>(dt_us)) * 1e-6f;
   diag_.dt_s = dt;
   since_init_us_ += dt_us;
   const bool startup = since_init_us_ <= startup_us_;

@@ -592,7 +592,10 @@ bool AgofFixed::try_initialise(const MargSampleQ& s, bool acc_ok, bool mag_ok) {
 
 UpdateStatus AgofFixed::update(const MargSampleQ& s) {
   ++counters_.samples;
-  diag_ = AgofFixedDiagnostics{};
+  // Field by field (a struct assignment becomes a memset call on Thumb-1).
+  diag_.status = UpdateStatus::WaitingForInit;
+  diag_.flags = 0;
+  diag_.dt_us = diag_.gain_q24 = diag_.acc_norm_error_q16 = diag_.mag_norm_error_q16 = 0;
   for (int i = 0; i < 3; ++i) diag_.gyro_bias_q30[i] = bias_[i];
   if (!valid()) {
     ++counters_.waiting_for_init;
@@ -693,7 +696,7 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
   }
 
   i32 b15[3] = {b_ref_[0], b_ref_[1], b_ref_[2]};
-  i64 M[3] = {0, 0, 0};
+  i64 M[3];  // set on both paths below
   i32 m_unit[3] = {0, 0, 0};
   bool mag_used = false;
   if (mag_ok && (s.mag_fresh || settings_.use_stale_mag)) {

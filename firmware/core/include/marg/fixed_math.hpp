@@ -74,7 +74,15 @@ constexpr i32 kOneQ15 = 1 << 15;
 [[nodiscard]] constexpr i32 rshr32(i64 v, int s) { return sat32(rshr64(v, s)); }
 /// The same for an int32 value, in 32-bit operations (same bits as the int64 form).
 [[nodiscard]] constexpr i32 rshr32(i32 v, int s) {
-  if (s <= 0) return sat32(shl64(v, -s));
+  if (s <= 0) {  // saturating left shift, in 32 bits
+    const int l = -s;
+    if (v == 0) return 0;
+    if (l < 31) {
+      const i32 r = static_cast<i32>(static_cast<u32>(v) << l);
+      if ((r >> l) == v) return r;
+    }
+    return v < 0 ? kI32Min : kI32Max;
+  }
   if (s > 31) return 0;  // |v| < 2^31 ≤ 2^(s−1): rounds to 0
   return ((v >> (s - 1)) + 1) >> 1;
 }
@@ -122,7 +130,11 @@ template <std::size_t N>
     return false;
   }
   shift = bit_length32(m) - bits;
-  for (std::size_t i = 0; i < N; ++i) out[i] = rshr32(v[i], shift);
+  if (shift <= 0) {  // every |v| < 2^(bits−1) scaled up: a plain left shift
+    for (std::size_t i = 0; i < N; ++i) out[i] = static_cast<i32>(static_cast<u32>(v[i]) << -shift);
+  } else {
+    for (std::size_t i = 0; i < N; ++i) out[i] = ((v[i] >> (shift - 1)) + 1) >> 1;
+  }
   return true;
 }
 
