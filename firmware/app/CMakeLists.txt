@@ -13,3 +13,11 @@ if(MARG_NODE_CORE STREQUAL "fixed")
 elseif(NOT MARG_NODE_CORE STREQUAL "float")
   message(FATAL_ERROR "MARG_NODE_CORE must be float or fixed, not '${MARG_NODE_CORE}'")
 endif()
+
+# The same application with the fixed-point core whatever MARG_NODE_CORE says: the host
+# reference for the Cortex-M images without an FPU, which run the node on the fixed core.
+add_library(marg_app_fixed STATIC EXCLUDE_FROM_ALL src/node.cpp src/calibration.cpp src/line_format.cpp)
+target_include_directories(marg_app_fixed PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(marg_app_fixed PUBLIC marg_core marg_hal marg_driver_common PRIVATE marg_proto marg_firmware_warnings)
+target_compile_options(marg_app_fixed PRIVATE -fno-exceptions $<$<NOT:$<BOOL:${MARG_SANITIZE}>>:-fno-rtti>)
+target_compile_definitions(marg_app_fixed PUBLIC MARG_NODE_FIXED_CORE)

@@ -7,6 +7,10 @@ add_executable(marg-qemu-ref qemu_ref.cpp)
 target_include_directories(marg-qemu-ref PRIVATE ${CMAKE_SOURCE_DIR}/firmware/targets/cortexm/include)
 target_link_libraries(marg-qemu-ref PRIVATE marg_node_rig marg_core marg_host marg_warnings)
 # The float core with scalar Eigen (the Cortex-M's arithmetic): see qemu_ref_novec.cpp.
+# The same reference over the fixed-core node (the images without an FPU run that node).
+add_executable(marg-qemu-ref-fixed qemu_ref.cpp)
+target_include_directories(marg-qemu-ref-fixed PRIVATE ${CMAKE_SOURCE_DIR}/firmware/targets/cortexm/include)
+target_link_libraries(marg-qemu-ref-fixed PRIVATE marg_node_rig_fixed marg_core marg_host marg_warnings)
 add_executable(marg-qemu-ref-novec qemu_ref_novec.cpp ${CMAKE_SOURCE_DIR}/firmware/core/src/agof.cpp)
 target_include_directories(marg-qemu-ref-novec PRIVATE ${CMAKE_SOURCE_DIR}/firmware/targets/cortexm/include
   ${CMAKE_SOURCE_DIR}/firmware/core/include)
@@ -25,7 +29,7 @@ set(MARG_ARM_BUILD_DIR ${CMAKE_SOURCE_DIR}/build/arm CACHE PATH
     "Build tree of the `arm` preset that the QEMU tests build and run (shared by the host presets)")
 set(run ${CMAKE_CURRENT_SOURCE_DIR}/run-case.sh)
 set(work ${CMAKE_CURRENT_BINARY_DIR}/work)
-set(env MARG_QEMU_REF=$<TARGET_FILE:marg-qemu-ref> MARG_QEMU_REF_NOVEC=$<TARGET_FILE:marg-qemu-ref-novec>
+set(env MARG_QEMU_REF=$<TARGET_FILE:marg-qemu-ref> MARG_QEMU_REF_FIXED=$<TARGET_FILE:marg-qemu-ref-fixed> MARG_QEMU_REF_NOVEC=$<TARGET_FILE:marg-qemu-ref-novec>
     MARG_ARM_BUILD_DIR=${MARG_ARM_BUILD_DIR}
     MARG_QEMU_WORK=${work} MARG_TEST_DATA=${CMAKE_SOURCE_DIR}/tests/data MARG_SOURCE_DIR=${CMAKE_SOURCE_DIR})
 
@@ -37,9 +41,9 @@ set_tests_properties(qemu.prepare_recordings PROPERTIES FIXTURES_SETUP qemu_data
 foreach(case
     an386.node_float_vs_host an386.float_core_vs_host an386.float_core_bitexact_scalar
     an386.fixed_core_bitexact an386.fault_bus_error
-    microbit.fixed_core_bitexact microbit.float_core_bitexact_scalar microbit.node_float_vs_host
+    microbit.fixed_core_bitexact microbit.float_core_bitexact_scalar microbit.node_fixed_vs_host
     microbit.fault_bus_error
-    an385.fixed_core_bitexact an385.float_core_bitexact_scalar
+    an385.fixed_core_bitexact an385.float_core_bitexact_scalar an385.node_fixed_vs_host
     an386.bench_smoke)
   add_test(NAME qemu.${case} COMMAND ${run} ${case})
   set_tests_properties(qemu.${case} PROPERTIES FIXTURES_REQUIRED "qemu_images;qemu_data" TIMEOUT 120)

@@ -53,14 +53,18 @@ case $1 in
     # Up to just past the start of the movement (row 9656) for the benchmark's smoke test.
     run "$MARG_QEMU_REF" prepare "$rec_csv" rec_bench.bin --rows 9900
     ;;
-  *.node_float_vs_host)
+  *.node_float_vs_host|*.node_fixed_vs_host)
+    # The node as the image runs it: the float core on the M4F, the fixed core without an FPU
+    # (the host reference is then marg-qemu-ref-fixed, the same rig over the fixed-core node).
     b=${1%%.*}
-    run "$MARG_QEMU_REF" node rec_3s.bin > "$b.node.host.bin" 2> "$b.node.host.sum"
+    ref=$MARG_QEMU_REF
+    case $1 in *fixed*) ref=${MARG_QEMU_REF_FIXED:?} ;; esac
+    run "$ref" node rec_3s.bin > "$b.node.host.bin" 2> "$b.node.host.sum"
     qemu "$b" "$b.node.uart.bin" node rec_3s.bin 2> "$b.node.target.sum"
     cat "$b.node.host.sum" "$b.node.target.sum" >&2
     # Same counters line (the target's has stack_used at the end).
     cmp <(grep '^node:' "$b.node.host.sum" | cut -d' ' -f1-14) <(grep '^node:' "$b.node.target.sum" | cut -d' ' -f1-14)
-    run "$MARG_QEMU_REF" compare-node "$b.node.host.bin" "$b.node.uart.bin" 1
+    run "$ref" compare-node "$b.node.host.bin" "$b.node.uart.bin" 1
     recv_check "$b.node.uart.bin"
     ;;
   *.fault_bus_error)
@@ -69,13 +73,15 @@ case $1 in
     b=${1%%.*}
     f1="lis3mdl:buserror@reg=0x28,from=1s,count=10"
     f2="lsm6dsox:nack@reg=0x22,from=1.5s,count=4"
-    run "$MARG_QEMU_REF" node rec_3s.bin --fault "$f1" --fault "$f2" > "$b.fault.host.bin" 2> "$b.fault.host.sum"
+    ref=$MARG_QEMU_REF
+    case $b in an385|microbit) ref=${MARG_QEMU_REF_FIXED:?} ;; esac  # their node runs the fixed core
+    run "$ref" node rec_3s.bin --fault "$f1" --fault "$f2" > "$b.fault.host.bin" 2> "$b.fault.host.sum"
     qemu "$b" "$b.fault.uart.bin" node rec_3s.bin --fault "$f1" --fault "$f2" 2> "$b.fault.target.sum"
     cat "$b.fault.host.sum" "$b.fault.target.sum" >&2
     cmp <(grep '^node:' "$b.fault.host.sum" | cut -d' ' -f1-14) <(grep '^node:' "$b.fault.target.sum" | cut -d' ' -f1-14)
     grep -q ' bus_errors=[1-9]' "$b.fault.target.sum" || { echo "no bus error counted" >&2; exit 1; }
     grep -q ' fault_hits=14' "$b.fault.target.sum" || { echo "not every injected fault hit" >&2; exit 1; }
-    run "$MARG_QEMU_REF" compare-node "$b.fault.host.bin" "$b.fault.uart.bin" 1
+    run "$ref" compare-node "$b.fault.host.bin" "$b.fault.uart.bin" 1
     recv_check "$b.fault.uart.bin"
     ;;
   *.fixed_core_bitexact)

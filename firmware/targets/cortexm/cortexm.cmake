@@ -5,8 +5,8 @@
 # One build tree, several cores: each CPU gets its own copy of the firmware libraries,
 # compiled from the same source files the host libraries use (globbed from their folders):
 #   m4f  Cortex-M4F, hard float (fpv4-sp-d16): mps2-an386 and the STM32F411 Black Pill
-#   m3   Cortex-M3, no FPU (soft float):       mps2-an385
-#   m0   Cortex-M0, soft float:                 microbit
+#   m3   Cortex-M3, no FPU (soft float):       mps2-an385   (node on the fixed-point core)
+#   m0   Cortex-M0, soft float:                 microbit     (node on the fixed-point core)
 # Images: marg-an386.elf, marg-an385.elf, marg-microbit.elf (QEMU), marg-blackpill.elf/.bin/.hex.
 # Each link writes a map, checks that no malloc/free/sbrk-user is in the image
 # (check_image.cmake) and prints arm-none-eabi-size.
@@ -68,6 +68,10 @@ foreach(cpu m4f m3 m0)
   target_include_directories(marg_cm_fw_${cpu} PUBLIC ${MARG_CM_FW_INC})
   target_link_libraries(marg_cm_fw_${cpu} PRIVATE marg_firmware_warnings)
   marg_cm_flags(marg_cm_fw_${cpu} ${cpu})
+  # Without an FPU the node runs the fixed-point core (app/node_filter.hpp).
+  if(MARG_CM_FIXED AND NOT cpu STREQUAL "m4f")
+    target_compile_definitions(marg_cm_fw_${cpu} PUBLIC MARG_NODE_FIXED_CORE)
+  endif()
   # Chip models and the semihosting reader (QEMU images only).
   add_library(marg_cm_sim_${cpu} STATIC EXCLUDE_FROM_ALL ${MARG_CM_MODEL_SRC} ${MARG_CM_SIMBUS_SRC}
     ${MARG_HALCM_DIR}/src/semihost.cpp ${MARG_CM_DIR}/qemu/bin_replay.cpp)
