@@ -6,6 +6,8 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstring>
 #include <limits>
 #include <random>
 
@@ -140,6 +142,31 @@ TEST(FixedBoundary, RoundingIsExactAndDeterministic) {
   EXPECT_NEAR(q.gyr[0], 32767 * lsb * 1048576.0, 0.5001);
   EXPECT_NEAR(q.gyr[1], -32768 * lsb * 1048576.0, 0.5001);
   EXPECT_NEAR(q.gyr[2], lsb * 1048576.0, 0.5001);
+}
+
+// The per-sample converter works on the float's bits; it must give the double path's value.
+TEST(FixedBoundary, BitsConverterEqualsTheDoublePath) {
+  namespace d = marg::fixed_boundary_detail;
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<std::uint32_t> bits;
+  std::size_t n = 0;
+  for (int q : {0, 15, 16, 20, 24, 29, 30, 31}) {
+    for (int i = 0; i < 200000; ++i) {
+      std::uint32_t b = bits(rng);
+      if (i % 4 == 0) b = (b & 0x807FFFFFu) | (static_cast<std::uint32_t>(100 + i % 70) << 23);  // near the int32 range
+      float x = 0.0f;
+      std::memcpy(&x, &b, sizeof x);
+      ASSERT_EQ(d::q32_bits(x, q), d::q32(x, q)) << "x " << x << " bits " << std::hex << b << " q " << std::dec << q;
+      ++n;
+    }
+    for (float x : {0.0f, -0.0f, 0.5f, -0.5f, 1.5f, -1.5f, 2.5f, -2.5f, 1e-45f, -1e-45f, 65535.5f, -65536.0f,
+                    2147483520.0f, -2147483648.0f, 3e38f, -3e38f, std::numeric_limits<float>::infinity(),
+                    -std::numeric_limits<float>::infinity(), std::numeric_limits<float>::quiet_NaN()}) {
+      for (float y : {x, std::ldexp(x, -q), std::ldexp(x, -q) * 1.0000001f})
+        ASSERT_EQ(d::q32_bits(y, q), d::q32(y, q)) << "x " << y << " q " << q;
+    }
+  }
+  std::printf("q32_bits == q32 on %zu random floats and the edge cases\n", n);
 }
 
 // A Gauss–Newton case as the core meets it: orientation, field reference and residuals, with

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 
 #include "marg/agof.hpp"
 #include "marg/agof_fixed.hpp"
@@ -38,6 +39,39 @@ constexpr std::int64_t round_scaled(double x, int q, std::int64_t lo, std::int64
 
 constexpr std::int32_t q32(float x, int q) {
   return static_cast<std::int32_t>(round_scaled(static_cast<double>(x), q, fx::kI32Min, fx::kI32Max));
+}
+/// q32() from the float's bits in integer operations (the per-sample path: no soft double on
+/// a core without an FPU). Same result: round(x · 2^q) half away from zero, saturated, NaN → 0
+/// (tests/fixed compare the two over every exponent).
+inline std::int32_t q32_bits(float x, int q) {
+  std::uint32_t b = 0;
+  std::memcpy(&b, &x, sizeof b);
+  const bool neg = (b >> 31) != 0u;
+  const int ex = static_cast<int>((b >> 23) & 0xFFu);
+  std::uint32_t man = b & 0x7FFFFFu;
+  if (ex == 0xFF) {
+    if (man != 0u) return 0;  // NaN
+    return neg ? fx::kI32Min : fx::kI32Max;
+  }
+  int e = -149;  // subnormal: x = man · 2^-149
+  if (ex != 0) {
+    man |= 0x800000u;
+    e = ex - 150;
+  }
+  const int s = e + q;  // |x| · 2^q = man · 2^s
+  std::uint32_t mag = 0;
+  bool sat = false;
+  if (s >= 0) {
+    // man < 2^24: a shift of 8 or more reaches 2^31.
+    if (man != 0u && s >= 8) sat = true;
+    else mag = man << s;
+    if (mag > 0x7FFFFFFFu) sat = true;
+  } else if (s >= -25) {
+    const int k = -s;
+    mag = (man + (1u << (k - 1))) >> k;  // half away from zero on the magnitude
+  }                                      // s < −25: below one half, rounds to 0
+  if (sat || mag > 0x80000000u || (!neg && mag > 0x7FFFFFFFu)) return neg ? fx::kI32Min : fx::kI32Max;
+  return neg ? static_cast<std::int32_t>(0u - mag) : static_cast<std::int32_t>(mag);
 }
 /// A positive setting must stay positive (on) after rounding; ≤ 0 stays 0 (off).
 constexpr std::int32_t q32_on(float x, int q) {
@@ -110,24 +144,25 @@ inline bool finite3(const Vec3& v) { return finite(v[0]) && finite(v[1]) && fini
   q.valid = 0;
   if (d::finite3(s.gyr)) {
     q.valid |= MargSampleQ::kGyrValid;
-    for (int i = 0; i < 3; ++i) q.gyr[i] = d::q32(s.gyr[i], qfmt::kGyr);
+    for (int i = 0; i < 3; ++i) q.gyr[i] = d::q32_bits(s.gyr[i], qfmt::kGyr);
   }
   if (d::finite3(s.acc)) {
     q.valid |= MargSampleQ::kAccValid;
-    for (int i = 0; i < 3; ++i) q.acc[i] = d::q32(s.acc[i], qfmt::kAcc);
+    for (int i = 0; i < 3; ++i) q.acc[i] = d::q32_bits(s.acc[i], qfmt::kAcc);
   }
   if (d::finite3(s.mag)) {
     q.valid |= MargSampleQ::kMagValid;
-    for (int i = 0; i < 3; ++i) q.mag[i] = d::q32(s.mag[i], qfmt::kMag);
+    for (int i = 0; i < 3; ++i) q.mag[i] = d::q32_bits(s.mag[i], qfmt::kMag);
   }
   return q;
 }
 
-/// Q30 quaternion → float (one rounding: the int32 / 2^30 is exact in double).
+/// Q30 quaternion → float, with one rounding (int32 → float; the scaling by 2^-30 is exact):
+/// the same value as through double, in single-precision operations.
 [[nodiscard]] inline Quat to_float(const QuatQ30& q) {
-  const double k = fixed_boundary_detail::pow2(-qfmt::kQuat);
-  return Quat(static_cast<float>(q[0] * k), static_cast<float>(q[1] * k),
-              static_cast<float>(q[2] * k), static_cast<float>(q[3] * k));
+  constexpr float k = 1.0f / 1073741824.0f;  // 2^-30
+  return Quat(static_cast<float>(q[0]) * k, static_cast<float>(q[1]) * k, static_cast<float>(q[2]) * k,
+              static_cast<float>(q[3]) * k);
 }
 
 /// Q-format integer → double, for reports.
