@@ -105,6 +105,7 @@ case $1 in
     grep -q '^calibration,.*,expected=2000000,measured=2000000$' "$b.bench.txt"
     grep -Eq '^bench,.*,agof-float,200,[1-9][0-9]*$' "$b.bench.txt"
     grep -Eq '^bench,.*,agof-fixed,200,[1-9][0-9]*$' "$b.bench.txt"
+    grep -Eq '^bench,.*,gda-xio,200,[1-9][0-9]*$' "$b.bench.txt"
     ;;
   *.float_core_bitexact_scalar)
     # Against the host's float core built with scalar Eigen: bit for bit (see qemu_ref_novec.cpp).

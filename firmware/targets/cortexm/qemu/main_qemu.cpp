@@ -25,6 +25,7 @@
 #include "hal/cortexm/semihost.hpp"
 #include "hal/cortexm/startup.hpp"
 #include "marg/agof.hpp"
+#include "marg/gda.hpp"
 #include "sim/irq.hpp"
 #include "sim/lis3mdl_model.hpp"
 #include "sim/lsm6dsox_model.hpp"
@@ -450,6 +451,11 @@ int run_bench(const char* path, std::uint32_t n) {
       path, fixed, [](const cortexm::rec::Row& r) { return marg::to_fixed(cortexm::to_sample(r)); }, n);
   report(sink, "agof-fixed", rq, empty);
 #endif
+  // The in-run baseline: Madgwick's MARG gradient-descent filter as x-io's MadgwickAHRS.c runs
+  // it (marg::Gda, GdaSettings::xio()), the same rows through the same harness.
+  static marg::Gda gda(marg::GdaSettings::xio());
+  const BenchResult rg = bench_core(path, gda, [](const cortexm::rec::Row& r) { return cortexm::to_sample(r); }, n);
+  report(sink, "gda-xio", rg, empty);
   char buf[120];
   LineWriter w(buf, sizeof buf);
   w.str("bench: stack_used=");
