@@ -697,7 +697,8 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
 
   i32 b15[3] = {b_ref_[0], b_ref_[1], b_ref_[2]};
   i64 M[3];  // set on both paths below
-  i32 m_unit[3] = {0, 0, 0};
+  i32 m_unit[3];
+  m_unit[0] = m_unit[1] = m_unit[2] = 0;
   bool mag_used = false;
   if (mag_ok && (s.mag_fresh || settings_.use_stale_mag)) {
     (void)fx::unit15_32<3>(s.mag, m_unit);  // mag_ok: not zero
@@ -749,7 +750,8 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
                       rshr32(h_b[0] - M[0], 1), rshr32(h_b[1] - M[1], 1), rshr32(h_b[2] - M[2], 1)};
   i32 e14[6];
   int esh = 0;
-  i32 x[4] = {0, 0, 0, 0};  // q̇_ε = q ⊗ x, Q15 unit, or zero: no correction
+  i32 x[4];  // q̇_ε = q ⊗ x, Q15 unit, or zero: no correction
+  x[0] = x[1] = x[2] = x[3] = 0;  // (element stores: an aggregate zero becomes a memset call on Thumb-1)
   if (fx::block_bits32<6>(eps, e14, esh, 14)) {
     i32 hg15[3], hb15[3];
     for (int i = 0; i < 3; ++i) {

@@ -92,6 +92,20 @@ constexpr i32 kOneQ15 = 1 << 15;
   return n >= 0 ? (n + d / 2) / d : -((-n + d / 2) / d);
 }
 
+/// rshr64(v, s) for 1 ≤ s ≤ 63 when the result fits 31 bits (|v| < 2^(s+30)), in 32-bit
+/// operations on the two halves of v (a variable 64-bit shift is a long sequence on Thumb-1).
+/// Same bits as rshr64: floor(v / 2^(s−1)) then halved with rounding up.
+[[nodiscard]] constexpr i32 rshr64_to32(i64 v, int s) {
+  const int k = s - 1;
+  const u32 lo = static_cast<u32>(static_cast<u64>(v));
+  const i32 hi = static_cast<i32>(v >> 32);
+  i32 t = 0;
+  if (k >= 32) t = hi >> (k - 32);
+  else if (k == 0) t = static_cast<i32>(lo);
+  else t = static_cast<i32>((lo >> k) | (static_cast<u32>(hi) << (32 - k)));
+  return (t >> 1) + (t & 1);
+}
+
 /// Number of significant bits of x (0 for 0): bit_length(1) = 1, bit_length(2^k) = k+1.
 [[nodiscard]] constexpr int bit_length(u64 x) {
   int n = 0;
@@ -236,7 +250,11 @@ template <std::size_t N>
     return false;
   }
   shift = block_shift(m, bits);  // m >> shift ∈ [2^(bits−1), 2^bits); rounding may reach 2^bits
-  for (std::size_t i = 0; i < N; ++i) out[i] = sat32(rshr64(v[i], shift));
+  if (shift <= 0 || bits > 30) {
+    for (std::size_t i = 0; i < N; ++i) out[i] = sat32(rshr64(v[i], shift));
+  } else {
+    for (std::size_t i = 0; i < N; ++i) out[i] = rshr64_to32(v[i], shift);
+  }
   return true;
 }
 
@@ -268,7 +286,7 @@ constexpr void unit15_of_mantissas(const i32 (&w)[N], i32 (&out)[N]) {
 /// False for v = 0.
 template <std::size_t N>
 [[nodiscard]] constexpr bool unit15(const i64 (&v)[N], i32 (&out)[N]) {
-  i32 w[N] = {};
+  i32 w[N];  // block_bits*() writes every element
   int sh = 0;
   if (!block15<N>(v, w, sh)) {
     for (std::size_t i = 0; i < N; ++i) out[i] = 0;
@@ -281,7 +299,7 @@ template <std::size_t N>
 /// unit15() for an int32 vector, in 32-bit operations up to the normalisation.
 template <std::size_t N>
 [[nodiscard]] constexpr bool unit15_32(const i32 (&v)[N], i32 (&out)[N]) {
-  i32 w[N] = {};
+  i32 w[N];  // block_bits*() writes every element
   int sh = 0;
   if (!block_bits32<N>(v, w, sh, 15)) {
     for (std::size_t i = 0; i < N; ++i) out[i] = 0;
@@ -308,7 +326,7 @@ template <std::size_t N>
   }
   // Bring the largest magnitude to [2^30, 2^31): squares < 2^62, the sum of four < 2^64.
   const int sh = block_shift(m, 31);
-  i32 w[N] = {};
+  i32 w[N];  // block_bits*() writes every element
   for (std::size_t i = 0; i < N; ++i) w[i] = sat32(rshr64(v[i], sh));
   u64 n2 = 0;
   for (std::size_t i = 0; i < N; ++i) n2 += static_cast<u64>(mul64(w[i], w[i]));
