@@ -61,6 +61,30 @@ TEST(FixedMath, SplitMultiplyIsExact) {
   }
 }
 
+// The ARMv6-M forms of the 32×32 → 64 product and square (four and three 16×16 products),
+// and the 32-bit-halves rounding shift, against plain 64-bit arithmetic.
+TEST(FixedMath, SplitWideProductsAndHalvesShiftAreExact) {
+  std::mt19937 rng(4);
+  std::uniform_int_distribution<i32> a(fx::kI32Min, fx::kI32Max);
+  const i32 edge[] = {fx::kI32Min, fx::kI32Max, 0, -1, 1, 65535, -65536, 65536, -65535, 32768, -32768};
+  for (i32 x : edge) {
+    EXPECT_EQ(fx::sq64_split(x), static_cast<i64>(x) * x) << x;
+    for (i32 y : edge) EXPECT_EQ(fx::mul64_split(x, y), static_cast<i64>(x) * y) << x << " " << y;
+  }
+  for (int i = 0; i < 200000; ++i) {
+    const i32 x = a(rng), y = a(rng);
+    ASSERT_EQ(fx::mul64_split(x, y), static_cast<i64>(x) * y) << x << " " << y;
+    ASSERT_EQ(fx::sq64_split(x), static_cast<i64>(x) * x) << x;
+    // rshr64_to32 wherever the result fits 31 bits: v = x·2^k with shifts around k.
+    const int k = static_cast<int>(static_cast<unsigned>(y) % 33u);
+    const i64 v = fx::shl64(x, k) >> 1;
+    for (int s = k; s <= k + 2 && s <= 63; ++s)
+      if (s >= 1) {
+        ASSERT_EQ(fx::rshr64_to32(v, s), fx::rshr64(v, s)) << v << " " << s;
+      }
+  }
+}
+
 TEST(FixedMath, RoundingShiftsAndSaturation) {
   EXPECT_EQ(fx::rshr64(5, 1), 3);    // 2.5 → 3
   EXPECT_EQ(fx::rshr64(-5, 1), -2);  // −2.5 → −2 (ties toward +∞)

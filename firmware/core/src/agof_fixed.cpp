@@ -92,7 +92,7 @@ i64 norm3_fast(const i32 (&v)[3]) {
 /// (c + gate)², all in the units of v squared.
 bool norm_within(const i32 (&v)[3], i32 c, i32 gate) {
   u64 s = 0;
-  for (int i = 0; i < 3; ++i) s += static_cast<u64>(mul64(v[i], v[i]));
+  for (int i = 0; i < 3; ++i) s += static_cast<u64>(fx::sq64(v[i]));
   const i64 lo = static_cast<i64>(c) - gate, hi = static_cast<i64>(c) + gate;
   if (hi <= 0) return false;
   const u64 hi2 = hi > fx::kI32Max ? ~static_cast<u64>(0) : static_cast<u64>(mul64(static_cast<i32>(hi), static_cast<i32>(hi)));
@@ -755,7 +755,7 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
   if (fx::block_bits32<6>(eps, e14, esh, 14)) {
     i32 hg15[3], hb15[3];
     for (int i = 0; i < 3; ++i) {
-      hg15[i] = fx::clamp32(rshr32(h_g[i], 15), fx::kOneQ15);
+      hg15[i] = fx::clamp32(rshr32(r.r30[6 + i], 15), fx::kOneQ15);  // = h_g, int32 shift
       hb15[i] = fx::clamp32(rshr32(h_b[i], 15), fx::kOneQ15);
     }
     i64 z[4];

@@ -182,6 +182,22 @@ template <std::size_t N>
   return shl64(static_cast<i64>(ah * bh), 32) + shl64(mid, 16) + static_cast<i64>(al * bl);
 }
 
+/// a² as int64 from three 16×16 products (a = ah·2^16 + al: ah², 2·ah·al, al²). Exact.
+[[nodiscard]] constexpr i64 sq64_split(i32 a) {
+  const i32 ah = a >> 16;
+  const u32 al = static_cast<u32>(a) & 0xFFFFu;
+  return shl64(static_cast<i64>(ah * ah), 32) + shl64(static_cast<i64>(ah * static_cast<i32>(al)), 17) +
+         static_cast<i64>(al * al);
+}
+/// a²: the split form on ARMv6-M, one widening multiply elsewhere.
+[[nodiscard]] constexpr i64 sq64(i32 a) {
+#if defined(__ARM_ARCH_6M__)
+  return sq64_split(a);
+#else
+  return static_cast<i64>(a) * a;
+#endif
+}
+
 /// int32 × int32 → int64. On ARMv6-M (no SMULL) the split form: four MULS inline instead of
 /// a call to the generic 64×64 __aeabi_lmul; one widening multiply elsewhere. Exact either way.
 [[nodiscard]] constexpr i64 mul64(i32 a, i32 b) {
@@ -353,12 +369,12 @@ template <std::size_t N>
   for (std::size_t i = 0; i < N; ++i) near = near && v[i] < kLim && v[i] > -kLim;
   if (near) {
     u64 n2 = 0;  // Q60, < 4·2^62
-    for (std::size_t i = 0; i < N; ++i) n2 += static_cast<u64>(mul64(static_cast<i32>(v[i]), static_cast<i32>(v[i])));
+    for (std::size_t i = 0; i < N; ++i) n2 += static_cast<u64>(sq64(static_cast<i32>(v[i])));
     const u64 one = static_cast<u64>(1) << 60;
     const u64 lim = static_cast<u64>(1) << 53;  // |e| < 2^-7
     if (n2 < one + lim && n2 + lim > one) {
       const i32 e = static_cast<i32>(rshr64(static_cast<i64>(n2 - one), 30));  // Q30, |e| ≤ 2^23
-      const i32 e2 = static_cast<i32>(rshr64(mul64(e, e), 30));
+      const i32 e2 = static_cast<i32>(rshr64(sq64(e), 30));
       const i32 e3 = static_cast<i32>(rshr64(mul64(e2, e), 30));
       const i32 r = kOneQ30 - static_cast<i32>(rshr64(e, 1)) + static_cast<i32>(rshr64(3 * static_cast<i64>(e2), 3)) -
                     static_cast<i32>(rshr64(5 * static_cast<i64>(e3), 4));
