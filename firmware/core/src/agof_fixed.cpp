@@ -410,8 +410,13 @@ int schur_solve(const i32 hg[3], const i32 hb[3], const i32 db[3], const i32 e[6
 int schur_fast(const i32 hg[3], const i32 hb[3], const i32 db[3], const i32 e[6], bool tangent,
                i64 out[4], i64& det) {
   using fx::block_bits32;
-  for (int i = 0; i < 4; ++i) out[i] = 0;
   det = 0;
+  // out is written on success; on failure it is zeroed here (not up front: an aggregate zero
+  // on the hot path is a memset call on Thumb-1).
+  const auto fail = [out](int rc) {
+    for (int i = 0; i < 4; ++i) out[i] = 0;
+    return rc;
+  };
   // u = h − d, Q14 (|u| ≤ 2^15): d_g = [0, 0, 1].
   const i32 ug0 = rshr32(hg[0], 1), ug1 = rshr32(hg[1], 1), ug2 = rshr32(hg[2] - fx::kOneQ15, 1);
   const i32 ub0 = rshr32(hb[0] - db[0], 1), ub1 = rshr32(hb[1] - db[1], 1), ub2 = rshr32(hb[2] - db[2], 1);
@@ -439,8 +444,8 @@ int schur_fast(const i32 hg[3], const i32 hb[3], const i32 db[3], const i32 e[6]
   i32 av[4], t[6], r[4];
   int s_av = 0, s_t = 0, s_r = 0;
   (void)block_bits32<4>(avv, av, s_av, 15);  // a ≥ ¼: never zero
-  if (!block_bits32<6>(t29, t, s_t, 15)) return 1;
-  if (!block_bits32<4>(rr, r, s_r, 15)) return 2;
+  if (!block_bits32<6>(t29, t, s_t, 15)) return fail(1);
+  if (!block_bits32<4>(rr, r, s_r, 15)) return fail(2);
   // S = aT − v vᵀ on absolute exponents (a, v: 2^(s_av−26); T: 2^(s_t−29)), each product
   // brought to the larger exponent plus one, so the difference stays within 2^30.
   const int ep = s_av + s_t - 55, eq = 2 * s_av - 52;
@@ -452,25 +457,26 @@ int schur_fast(const i32 hg[3], const i32 hb[3], const i32 db[3], const i32 e[6]
     s6[n] = rshr32(av[0] * t[n], dp) - rshr32(av[1 + kTi[n]] * av[1 + kTj[n]], dq);
   i32 sm[6];
   int s_s = 0;
-  if (!block_bits32<6>(s6, sm, s_s, 15)) return 1;
+  if (!block_bits32<6>(s6, sm, s_s, 15)) return fail(1);
   // ρ' = aρ − vρ₀, halved.
   const i32 rp3[3] = {(av[0] * r[1] >> 1) - (av[1] * r[0] >> 1), (av[0] * r[2] >> 1) - (av[2] * r[0] >> 1),
                       (av[0] * r[3] >> 1) - (av[3] * r[0] >> 1)};
   i32 rp[3];
   int s_rp = 0;
-  if (!block_bits32<3>(rp3, rp, s_rp, 15)) return 2;
+  if (!block_bits32<3>(rp3, rp, s_rp, 15)) return fail(2);
   // Adjugate (halved: every minor within 2^30), Sylvester's test, y = adj(S)·ρ'.
   const i32 s00 = sm[0], s01 = sm[1], s02 = sm[2], s11 = sm[3], s12 = sm[4], s22 = sm[5];
   const auto mn = [](i32 a, i32 b, i32 c, i32 d) { return ((a * b) >> 1) - ((c * d) >> 1); };
   const i32 c00 = mn(s11, s22, s12, s12), c01 = mn(s02, s12, s01, s22), c02 = mn(s01, s12, s02, s11);
   const i32 c11 = mn(s00, s22, s02, s02), c12 = mn(s01, s02, s00, s12), c22 = mn(s00, s11, s01, s01);
-  if (s00 <= 0 || c22 <= 0) return 1;
+  if (s00 <= 0 || c22 <= 0) return fail(1);
   det = fx::mul32x16(c00, s00) + fx::mul32x16(c01, s01) + fx::mul32x16(c02, s02);
-  if (det <= 0) return 1;
+  if (det <= 0) return fail(1);
   const i64 y0 = fx::mul32x16(c00, rp[0]) + fx::mul32x16(c01, rp[1]) + fx::mul32x16(c02, rp[2]);
   const i64 y1 = fx::mul32x16(c01, rp[0]) + fx::mul32x16(c11, rp[1]) + fx::mul32x16(c12, rp[2]);
   const i64 y2 = fx::mul32x16(c02, rp[0]) + fx::mul32x16(c12, rp[1]) + fx::mul32x16(c22, rp[2]);
   if (tangent) {
+    out[0] = 0;
     out[1] = y0;
     out[2] = y1;
     out[3] = y2;
@@ -480,7 +486,7 @@ int schur_fast(const i32 hg[3], const i32 hb[3], const i32 db[3], const i32 e[6]
   const i64 y[3] = {y0, y1, y2};
   i32 yk[3], dk[1];
   int s_y = 0, s_d = 0;
-  if (!fx::block15<3>(y, yk, s_y)) return 2;
+  if (!fx::block15<3>(y, yk, s_y)) return fail(2);
   const i64 d1[1] = {det};
   (void)fx::block15<1>(d1, dk, s_d);
   const int sigma_s = s_s + es, sigma_r = s_rp + s_av + s_r - 39;
