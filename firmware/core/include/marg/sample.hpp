@@ -87,7 +87,7 @@ constexpr std::uint16_t kMagDisturbed = 1u << 5;   ///< norm or dip outside its 
 constexpr std::uint16_t kMagStale = 1u << 6;       ///< magnetometer had no new value
 constexpr std::uint16_t kGyroSaturated = 1u << 7;  ///< a gyro axis at its full-scale limit
 constexpr std::uint16_t kStartup = 1u << 8;        ///< start-up gain in force
-constexpr std::uint16_t kSolveFailed = 1u << 9;    ///< 4×4 factorisation failed: no correction
+constexpr std::uint16_t kSolveFailed = 1u << 9;    ///< GN system (JᵀJ + qqᵀ) not positive definite: no correction
 constexpr std::uint16_t kRejectTimeout = 1u << 10; ///< a sensor rejected too long was re-admitted
 constexpr std::uint16_t kAtRest = 1u << 11;        ///< rest detector active
 }  // namespace flag
