@@ -16,7 +16,11 @@ namespace drivers {
 
 struct Ak09916Config {
   ak09916::Mode mode = ak09916::Mode::Cont100Hz;
-  bool to_package_frame = true;  ///< (x, y, z)_die → (x, −y, −z) = ICM-20948 accel/gyro axes
+  /// (x, y, z)_die → (x, −y, −z) = ICM-20948 accel/gyro axes. The ICM-20948 data sheet
+  /// (DS-000189, "Orientation of axes of sensitivity") gives this as a figure only; the mapping
+  /// agrees with several independent public ICM-20948 drivers (checked 2026-12-12). Verify the
+  /// sign of yaw on a real board before relying on it.
+  bool to_package_frame = true;
   std::uint32_t stuck_limit = 400;
 };
 
