@@ -63,6 +63,8 @@ struct ConvergenceCase {
   marg::GdaSettings settings;
   double rms_bound_deg, max_bound_deg;
 };
+// ctest shows a parameter through PrintTo (otherwise as raw bytes).
+void PrintTo(const ConvergenceCase& c, std::ostream* os) { *os << c.name; }
 
 marg::GdaSettings paper_without_bias() {
   marg::GdaSettings s = marg::GdaSettings::paper();

@@ -30,6 +30,8 @@ struct WrongStartCase {
   marg::KfSettings settings;
   double duration_s, from_s, rms_bound_deg, max_bound_deg;
 };
+// ctest shows a parameter through PrintTo (otherwise as raw bytes).
+void PrintTo(const WrongStartCase& c, std::ostream* os) { *os << c.name; }
 
 class KfWrongStart : public ::testing::TestWithParam<WrongStartCase> {};
 
