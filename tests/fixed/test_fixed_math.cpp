@@ -118,7 +118,7 @@ TEST(FixedMath, UnitVectorsAreAccurate) {
                           static_cast<double>(vi[3]));
     exact.normalize();
     i32 u15[4], u30[4];
-    ASSERT_TRUE(fx::unit15<4>(vi, u15));
+    ASSERT_TRUE(fx::unit15(vi, u15));
     ASSERT_TRUE(fx::unit30<4>(vi, u30));
     for (int k = 0; k < 4; ++k) {
       EXPECT_NEAR(u15[k] / 32768.0, exact[k], 4.0 / 32768.0);
@@ -128,7 +128,7 @@ TEST(FixedMath, UnitVectorsAreAccurate) {
   }
   const i64 zero[3] = {0, 0, 0};
   i32 out[3];
-  EXPECT_FALSE(fx::unit15<3>(zero, out));
+  EXPECT_FALSE(fx::unit15(zero, out));
   EXPECT_FALSE(fx::unit30<3>(zero, out));
   const i64 huge[3] = {i64{1} << 61, -(i64{1} << 61), 1};  // far beyond int32: still a unit vector
   ASSERT_TRUE(fx::unit30<3>(huge, out));

@@ -275,6 +275,25 @@ bool blk(const i64 (&v)[N], i32 (&m)[N], int& shift, int bits) {
   return fx::block_bits<N>(v, m, shift, bits);
 }
 
+/// The full (non-tangent) step's direction [x·2^g − vy, ay] on one scale: x = det·ρ₀, vy = v·y,
+/// ay = a·y as products of block mantissas, g the exponent of x relative to the others. x is
+/// shifted left by at most `room` bits (keeping it within 2^61); beyond, the others go right.
+void full_step(i64 x, i64 vy, const i64 (&ay)[3], int g, int room, i64 out[4]) {
+  i64 a[3] = {ay[0], ay[1], ay[2]};
+  if (g >= 0) {
+    const int l = g < room ? g : room;
+    x = fx::shl64(x, l);
+    if (g > l) {
+      vy = rshr64(vy, g - l);
+      for (auto& v : a) v = rshr64(v, g - l);
+    }
+  } else {
+    x = rshr64(x, -g > 62 ? 62 : -g);
+  }
+  out[0] = x - vy;
+  for (int i = 0; i < 3; ++i) out[1 + i] = a[i];
+}
+
 /// The float core's gn_direction() in integers (see there for the derivation): the 4×4
 /// system in the basis [q, q⊗e_i] reduced to the 3×3 Schur complement S = aT − v vᵀ,
 /// solved by its adjugate. kPrecise = false: 15-bit mantissas, every product 16×16 (the
@@ -384,22 +403,9 @@ int schur_solve(const i32 hg[3], const i32 hb[3], const i32 db[3], const i32 e[6
   (void)blk<1>(d1, dk, s_d, K);
   const int sigma_s = s_s + es - 60, sigma_r = s_rp + s_av + s_r - 60;
   const int g = s_d + (s_r - s_av + sigma_s - sigma_r) - s_y;
-  i64 x = prod(dk[0], rr[0]);
-  i64 vy = prod(av[1], yk[0]) + prod(av[2], yk[1]) + prod(av[3], yk[2]);
-  i64 ay[3] = {prod(av[0], yk[0]), prod(av[0], yk[1]), prod(av[0], yk[2])};
-  constexpr int kRoom = 60 - 2 * K;  // left shift that keeps |x| below 2^61
-  if (g >= 0) {
-    const int l = g < kRoom ? g : kRoom;
-    x = fx::shl64(x, l);
-    if (g > l) {
-      vy = rshr64(vy, g - l);
-      for (auto& v : ay) v = rshr64(v, g - l);
-    }
-  } else {
-    x = rshr64(x, -g > 62 ? 62 : -g);
-  }
-  out[0] = x - vy;
-  for (int i = 0; i < 3; ++i) out[1 + i] = ay[i];
+  const i64 ay[3] = {prod(av[0], yk[0]), prod(av[0], yk[1]), prod(av[0], yk[2])};
+  full_step(prod(dk[0], rr[0]), prod(av[1], yk[0]) + prod(av[2], yk[1]) + prod(av[3], yk[2]), ay, g,
+            60 - 2 * K, out);
   return 0;
 }
 
@@ -491,22 +497,9 @@ int schur_fast(const i32 hg[3], const i32 hb[3], const i32 db[3], const i32 e[6]
   (void)fx::block15<1>(d1, dk, s_d);
   const int sigma_s = s_s + es, sigma_r = s_rp + s_av + s_r - 39;
   const int g = s_d + (sigma_s - sigma_r + s_r + 12 - s_av) - s_y;
-  i64 x = mul16(dk[0], r[0]);
-  i64 vy = static_cast<i64>(mul16(av[1], yk[0])) + mul16(av[2], yk[1]) + mul16(av[3], yk[2]);
-  i64 ay[3] = {mul16(av[0], yk[0]), mul16(av[0], yk[1]), mul16(av[0], yk[2])};
-  constexpr int kRoom = 30;
-  if (g >= 0) {
-    const int l = g < kRoom ? g : kRoom;
-    x = fx::shl64(x, l);
-    if (g > l) {
-      vy = rshr64(vy, g - l);
-      for (auto& v : ay) v = rshr64(v, g - l);
-    }
-  } else {
-    x = rshr64(x, -g > 62 ? 62 : -g);
-  }
-  out[0] = x - vy;
-  for (int i = 0; i < 3; ++i) out[1 + i] = ay[i];
+  const i64 ay[3] = {mul16(av[0], yk[0]), mul16(av[0], yk[1]), mul16(av[0], yk[2])};
+  full_step(mul16(dk[0], r[0]),
+            static_cast<i64>(mul16(av[1], yk[0])) + mul16(av[2], yk[1]) + mul16(av[3], yk[2]), ay, g, 30, out);
   return 0;
 }
 
@@ -585,11 +578,11 @@ bool AgofFixed::try_initialise(const MargSampleQ& s, bool acc_ok, bool mag_ok) {
   g_norm_q16_ = settings_.gravity_q16 > 0 ? settings_.gravity_q16 : sat32(norm3(s.acc));
   m0_norm_q16_ = sat32(norm3(s.mag));
   const i64 m64[3] = {s.mag[0], s.mag[1], s.mag[2]};
-  if (!fx::unit15<3>(m64, m_prev_)) return false;
+  if (!fx::unit15(m64, m_prev_)) return false;
   i64 e[3];
   rotate(r, m_prev_, false, 15, e);  // Q30
   e[1] = 0;  // TRIAD puts north on the field's horizontal part: remove rounding
-  if (!fx::unit15<3>(e, b_ref_)) return false;
+  if (!fx::unit15(e, b_ref_)) return false;
   acc_reject_us_ = mag_reject_us_ = 0;
   since_init_us_ = 0;
   initialised_ = true;
@@ -692,7 +685,7 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
       }
     }
     i32 a15[3];
-    if (use && fx::unit15_32<3>(acc_in, a15)) {
+    if (use && fx::unit15(acc_in, a15)) {
       for (int i = 0; i < 3; ++i) A[i] = fx::shl64(a15[i], 15);
       acc_reject_us_ = 0;
     } else {
@@ -707,7 +700,7 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
   m_unit[0] = m_unit[1] = m_unit[2] = 0;
   bool mag_used = false;
   if (mag_ok && (s.mag_fresh || settings_.use_stale_mag)) {
-    (void)fx::unit15_32<3>(s.mag, m_unit);  // mag_ok: not zero
+    (void)fx::unit15(s.mag, m_unit);  // mag_ok: not zero
     diag_.mag_norm_error_q16 = sat32(norm3_fast(s.mag) - m0_norm_q16_);
     bool disturbed = settings_.mag_gate_q16 > 0 && !norm_within(s.mag, m0_norm_q16_, settings_.mag_gate_q16);
     if (startup) disturbed = false;
@@ -720,7 +713,7 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
         const i32 e0 = sat32(e[0]), e1 = sat32(e[1]);
         const i64 hz = static_cast<i64>(fx::isqrt64(static_cast<u64>(mul64(e0, e0)) + static_cast<u64>(mul64(e1, e1))));
         const i64 nb[3] = {hz, 0, e[2]};
-        if (fx::unit15<3>(nb, b_ref_)) {
+        if (fx::unit15(nb, b_ref_)) {
           m0_norm_q16_ = sat32(norm3(s.mag));
           for (int i = 0; i < 3; ++i) b15[i] = b_ref_[i];
           disturbed = false;
@@ -770,7 +763,7 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
       diag_.flags |= flag::kSolveFailed;
       ++counters_.solve_failed;
     } else if (rc == 0) {
-      (void)fx::unit15<4>(z, x);  // z = 0 (no direction) leaves x zero
+      (void)fx::unit15(z, x);  // z = 0 (no direction) leaves x zero
     }
   }
 

@@ -106,18 +106,6 @@ constexpr i32 kOneQ15 = 1 << 15;
   return (t >> 1) + (t & 1);
 }
 
-/// Number of significant bits of x (0 for 0): bit_length(1) = 1, bit_length(2^k) = k+1.
-[[nodiscard]] constexpr int bit_length(u64 x) {
-  int n = 0;
-  if (x >> 32) { n += 32; x >>= 32; }
-  if (x >> 16) { n += 16; x >>= 16; }
-  if (x >> 8) { n += 8; x >>= 8; }
-  if (x >> 4) { n += 4; x >>= 4; }
-  if (x >> 2) { n += 2; x >>= 2; }
-  if (x >> 1) { n += 1; x >>= 1; }
-  return n + static_cast<int>(x);
-}
-
 /// Number of significant bits of a 32-bit x (0 for 0), in 32-bit operations.
 [[nodiscard]] constexpr int bit_length32(u32 x) {
   int n = 0;
@@ -127,6 +115,12 @@ constexpr i32 kOneQ15 = 1 << 15;
   if (x >> 2) { n += 2; x >>= 2; }
   if (x >> 1) { n += 1; x >>= 1; }
   return n + static_cast<int>(x);
+}
+
+/// Number of significant bits of x (0 for 0): bit_length(1) = 1, bit_length(2^k) = k+1.
+[[nodiscard]] constexpr int bit_length(u64 x) {
+  const u32 hi = static_cast<u32>(x >> 32);
+  return hi != 0u ? 32 + bit_length32(hi) : bit_length32(static_cast<u32>(x));
 }
 
 /// block_bits() for int32 values in 32-bit operations: out[i] = round(v[i] / 2^shift) with
@@ -163,14 +157,19 @@ template <std::size_t N>
   return shl64(static_cast<i64>(hi * b), 16) + static_cast<i64>(lo * b);
 }
 
-/// int32 × (|b| ≤ 2^15) → exact int64: the split form on ARMv6-M (two MULS, no
-/// __aeabi_lmul), one widening multiply elsewhere. Exact either way, so bit-identical.
-[[nodiscard]] constexpr i64 mul32x16(i32 a, i32 b) {
+/// ARMv6-M (Cortex-M0/M0+) has no 32×32 → 64 multiply: there the wide products below use
+/// their split forms (16×16 MULS inline, no call to the generic 64×64 __aeabi_lmul); elsewhere
+/// one widening multiply. Exact either way, so bit-identical.
 #if defined(__ARM_ARCH_6M__)
-  return mul32x16_split(a, b);
+inline constexpr bool kSplitProducts = true;
 #else
-  return static_cast<i64>(a) * b;
+inline constexpr bool kSplitProducts = false;
 #endif
+
+/// int32 × (|b| ≤ 2^15) → exact int64.
+[[nodiscard]] constexpr i64 mul32x16(i32 a, i32 b) {
+  if constexpr (kSplitProducts) return mul32x16_split(a, b);
+  return static_cast<i64>(a) * b;
 }
 
 /// int32 × int32 → exact int64 from four 16×16 products: a = ah·2^16 + al, b = bh·2^16 + bl
@@ -189,29 +188,24 @@ template <std::size_t N>
   return shl64(static_cast<i64>(ah * ah), 32) + shl64(static_cast<i64>(ah * static_cast<i32>(al)), 17) +
          static_cast<i64>(al * al);
 }
-/// a²: the split form on ARMv6-M, one widening multiply elsewhere.
+/// a² as int64.
 [[nodiscard]] constexpr i64 sq64(i32 a) {
-#if defined(__ARM_ARCH_6M__)
-  return sq64_split(a);
-#else
+  if constexpr (kSplitProducts) return sq64_split(a);
   return static_cast<i64>(a) * a;
-#endif
 }
 
-/// int32 × int32 → int64. On ARMv6-M (no SMULL) the split form: four MULS inline instead of
-/// a call to the generic 64×64 __aeabi_lmul; one widening multiply elsewhere. Exact either way.
+/// int32 × int32 → int64.
 [[nodiscard]] constexpr i64 mul64(i32 a, i32 b) {
-#if defined(__ARM_ARCH_6M__)
-  return mul64_split(a, b);
-#else
+  if constexpr (kSplitProducts) return mul64_split(a, b);
   return static_cast<i64>(a) * b;
-#endif
 }
 
-/// floor(√x), bit by bit (no multiply, no divide); rounded to nearest when `nearest`.
-[[nodiscard]] constexpr u64 isqrt64(u64 x, bool nearest = true) {
-  u64 rem = x, root = 0;
-  u64 bit = static_cast<u64>(1) << 62;
+/// floor(√x), digit by digit (no multiply, no divide); rounded to nearest when `nearest`. One
+/// method for both widths: U = u64 (isqrt64) or u32 (isqrt32, the cheap one on a 32-bit core).
+template <typename U>
+[[nodiscard]] constexpr U isqrt_digits(U x, bool nearest) {
+  U rem = x, root = 0;
+  U bit = static_cast<U>(1) << (sizeof(U) * 8 - 2);
   while (bit > rem) bit >>= 2;
   while (bit != 0) {
     if (rem >= root + bit) {
@@ -226,25 +220,8 @@ template <std::size_t N>
   if (nearest && rem > root) ++root;
   return root;
 }
-
-/// floor(√x) for 32-bit x, rounded to nearest when `nearest` (the same digit-by-digit method
-/// in 32-bit registers: the cheap one on a 32-bit core).
-[[nodiscard]] constexpr u32 isqrt32(u32 x, bool nearest = true) {
-  u32 rem = x, root = 0;
-  u32 bit = 1u << 30;
-  while (bit > rem) bit >>= 2;
-  while (bit != 0) {
-    if (rem >= root + bit) {
-      rem -= root + bit;
-      root = (root >> 1) + bit;
-    } else {
-      root >>= 1;
-    }
-    bit >>= 2;
-  }
-  if (nearest && rem > root) ++root;
-  return root;
-}
+[[nodiscard]] constexpr u64 isqrt64(u64 x, bool nearest = true) { return isqrt_digits<u64>(x, nearest); }
+[[nodiscard]] constexpr u32 isqrt32(u32 x, bool nearest = true) { return isqrt_digits<u32>(x, nearest); }
 
 /// Shift that brings the largest magnitude m (> 0) into [2^(bits−1), 2^bits) as a mantissa:
 /// value = mantissa · 2^shift. Negative shift = the values are small and get shifted left.
@@ -298,26 +275,19 @@ constexpr void unit15_of_mantissas(const i32 (&w)[N], i32 (&out)[N]) {
   }
 }
 
-/// Unit vector with 15-bit precision: out = round(2^15 · v/|v|) (Q15, |out[i]| ≤ 2^15).
-/// False for v = 0.
+/// 15-bit block mantissas of an int64 vector (block15) or of an int32 one (in 32-bit operations).
 template <std::size_t N>
-[[nodiscard]] constexpr bool unit15(const i64 (&v)[N], i32 (&out)[N]) {
-  i32 w[N];  // block_bits*() writes every element
-  int sh = 0;
-  if (!block15<N>(v, w, sh)) {
-    for (std::size_t i = 0; i < N; ++i) out[i] = 0;
-    return false;
-  }
-  unit15_of_mantissas<N>(w, out);
-  return true;
-}
+constexpr bool block_mantissas15(const i64 (&v)[N], i32 (&w)[N], int& sh) { return block15<N>(v, w, sh); }
+template <std::size_t N>
+constexpr bool block_mantissas15(const i32 (&v)[N], i32 (&w)[N], int& sh) { return block_bits32<N>(v, w, sh, 15); }
 
-/// unit15() for an int32 vector, in 32-bit operations up to the normalisation.
-template <std::size_t N>
-[[nodiscard]] constexpr bool unit15_32(const i32 (&v)[N], i32 (&out)[N]) {
-  i32 w[N];  // block_bits*() writes every element
+/// Unit vector with 15-bit precision: out = round(2^15 · v/|v|) (Q15, |out[i]| ≤ 2^15), from an
+/// int64 or int32 vector. False for v = 0.
+template <typename T, std::size_t N>
+[[nodiscard]] constexpr bool unit15(const T (&v)[N], i32 (&out)[N]) {
+  i32 w[N];  // block_mantissas15() writes every element
   int sh = 0;
-  if (!block_bits32<N>(v, w, sh, 15)) {
+  if (!block_mantissas15<N>(v, w, sh)) {
     for (std::size_t i = 0; i < N; ++i) out[i] = 0;
     return false;
   }
