@@ -156,10 +156,14 @@ void advance_lp(const i32 (&th)[3], i32 (&v)[3]) {
   int sh = 0;
   if (!fx::block_bits32<3>(th, t, sh, 15)) return;  // no rotation
   const int back = 29 - sh;                           // θ = t · 2^(sh − 29); ≥ 13
-  const auto cross = [&t, back](const i32 (&a)[3], i32 (&o)[3]) {
-    o[0] = rshr32(fx::mul32x16(a[2], t[1]) - fx::mul32x16(a[1], t[2]), back);
-    o[1] = rshr32(fx::mul32x16(a[0], t[2]) - fx::mul32x16(a[2], t[0]), back);
-    o[2] = rshr32(fx::mul32x16(a[1], t[0]) - fx::mul32x16(a[0], t[1]), back);
+  // |θ| < 2^-2 (sh ≤ 12): |p| < 2^29, so the narrowing can go through the 32-bit halves
+  // (rshr64_to32, same bits); otherwise the saturating 64-bit form.
+  const bool small = sh <= 12;
+  const auto narrow = [back, small](i64 x) { return small ? fx::rshr64_to32(x, back) : rshr32(x, back); };
+  const auto cross = [&t, &narrow](const i32 (&a)[3], i32 (&o)[3]) {
+    o[0] = narrow(fx::mul32x16(a[2], t[1]) - fx::mul32x16(a[1], t[2]));
+    o[1] = narrow(fx::mul32x16(a[0], t[2]) - fx::mul32x16(a[2], t[0]));
+    o[2] = narrow(fx::mul32x16(a[1], t[0]) - fx::mul32x16(a[0], t[1]));
   };
   i32 p[3], p2[3];
   cross(v, p);
