@@ -50,16 +50,11 @@ void rotation(const i32 (&q)[4], Rot& r) {
   }
 }
 
-/// out = R v (or Rᵀ v) in v's units times 2^extra, v any int32 vector: v is brought to a
-/// 15-bit mantissa first so every product is 16×16.
-void rotate(const Rot& r, const i32 (&v)[3], bool transpose, int extra, i64 (&out)[3]) {
-  // int32 × Q15 entries: exact mul32x16 products (two MULS each on M0), exact int64 sums.
-  const int cj = transpose ? 3 : 1;
-  for (int i = 0; i < 3; ++i) {
-    const i32* row = r.r15 + (transpose ? i : 3 * i);
-    const i64 acc = fx::mul32x16(v[0], row[0]) + fx::mul32x16(v[1], row[cj]) + fx::mul32x16(v[2], row[2 * cj]);
-    out[i] = rshr64(acc, 15 - extra);
-  }
+/// R(q) v for a Q15 unit v, Q30 result: 16×16 products, exact int64 sums (the earth-frame field
+/// direction for the reference and the adaptive vector).
+void rotate_q15(const Rot& r, const i32 (&v)[3], i64 (&out)[3]) {
+  for (int i = 0; i < 3; ++i)
+    out[i] = static_cast<i64>(mul16(r.r15[3 * i], v[0])) + mul16(r.r15[3 * i + 1], v[1]) + mul16(r.r15[3 * i + 2], v[2]);
 }
 
 /// h(q, d) = R(q)ᵀ d for a Q15 unit d, Q30 result (the float core's predict()).
@@ -584,7 +579,7 @@ bool AgofFixed::try_initialise(const MargSampleQ& s, bool acc_ok, bool mag_ok) {
   const i64 m64[3] = {s.mag[0], s.mag[1], s.mag[2]};
   if (!fx::unit15(m64, m_prev_)) return false;
   i64 e[3];
-  rotate(r, m_prev_, false, 15, e);  // Q30
+  rotate_q15(r, m_prev_, e);  // Q30
   e[1] = 0;  // TRIAD puts north on the field's horizontal part: remove rounding
   if (!fx::unit15(e, b_ref_)) return false;
   acc_reject_us_ = mag_reject_us_ = 0;
@@ -713,7 +708,7 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
       if (settings_.max_reject_us > 0 && mag_reject_us_ >= settings_.max_reject_us) {
         // The field has changed for good: re-learn the reference from the current estimate.
         i64 e[3];
-        rotate(r, m_unit, false, 15, e);  // Q30
+        rotate_q15(r, m_unit, e);  // Q30
         const i32 e0 = sat32(e[0]), e1 = sat32(e[1]);
         const i64 hz = static_cast<i64>(fx::isqrt64(static_cast<u64>(mul64(e0, e0)) + static_cast<u64>(mul64(e1, e1))));
         const i64 nb[3] = {hz, 0, e[2]};
@@ -737,7 +732,7 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
     diag_.flags |= flag::kMagRejected;
     mag_reject_us_ += dt_us;
     i64 be[3];
-    rotate(r, m_prev_, false, 15, be);  // Q30
+    rotate_q15(r, m_prev_, be);  // Q30
     for (int i = 0; i < 3; ++i) b15[i] = fx::clamp32(rshr32(be[i], 15), fx::kOneQ15);
     predict(r, b15, M);
   }

@@ -130,7 +130,9 @@ class Agof {
   [[nodiscard]] const Vec3& mag_reference() const { return b_ref_; }
 
   /// h(q, d) = R(q)ᵀ d and its analytic Jacobian ∂h/∂q (3×4), written from the
-  /// "½ − x² − y²" forms as the paper does (so they are exact for the non-unit q too).
+  /// "½ − x² − y²" forms as the paper does (so they are exact for the non-unit q too). The
+  /// update needs only predict(); jacobian() is the spec's form that gn_direction() is
+  /// derived from and tested against.
   static Vec3 predict(const Quat& q, const Vec3& d);
   static Eigen::Matrix<float, 3, 4> jacobian(const Quat& q, const Vec3& d);
   /// The Gauss–Newton direction Δq = (JᵀJ + q qᵀ)⁻¹ Jᵀ ε of spec step 4, for unit q, from the
