@@ -201,7 +201,7 @@ class AgofFixed {
   /// precise path. The inputs are 15-bit, so the precise path gains at most a few times in a
   /// badly conditioned case and nothing in a good one: on BROAD (1.47 M updates) 2^31 sends
   /// 0.016 % of them to it, and no threshold between 2^0 and 2^37 moved the float–fixed
-  /// agreement by more than 0.0003° (docs/fixed-point.md).
+  /// agreement by more than 0.0006° (docs/fixed-point.md).
   static constexpr int kFastDetMin = 31;
 
   /// The Gauss–Newton direction Δq = (JᵀJ + qqᵀ)⁻¹ Jᵀε as Δq ∝ q ⊗ z (the float core's
