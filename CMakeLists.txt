@@ -11,6 +11,8 @@ option(MARG_BUILD_BENCH "Build the Google Benchmark executables" ON)
 option(MARG_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 set(MARG_BROAD_DIR "${CMAKE_SOURCE_DIR}/../shared/data/broad" CACHE PATH
     "Folder with the BROAD trials for the full-data tests (skipped where absent)")
+set(MARG_TYREX_DIR "${CMAKE_SOURCE_DIR}/../shared/data/tyrex" CACHE PATH
+    "Folder with the TYREX smartphone trials for the full-data tests (skipped where absent; never copied into the repository)")
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_SOURCE_DIR}/cmake")
 include(MargWarnings)

@@ -10,10 +10,11 @@ else()
   set(eval_slow_build 0)
   set(eval_cli_filters all)
 endif()
-foreach(t metrics reader estimate filters cli broad)
+foreach(t metrics reader estimate filters cli broad accuracy_guard)
   marg_add_test(test_eval_${t} test_${t}.cpp)
   target_link_libraries(test_eval_${t} PRIVATE marg_eval_lib)
-  target_compile_definitions(test_eval_${t} PRIVATE MARG_EVAL_SLOW_BUILD=${eval_slow_build})
+  target_compile_definitions(test_eval_${t} PRIVATE MARG_EVAL_SLOW_BUILD=${eval_slow_build}
+                             MARG_TYREX_DIR="${MARG_TYREX_DIR}")
 endforeach()
 
 add_test(NAME marg_eval_cli_excerpt

@@ -204,6 +204,11 @@ TEST(EvalCli, MarkdownFromResults) {
   EXPECT_NE(r.out.find("| 01_undisturbed_a | 2.00 | 3.00 | 3.00 | **1.00** |"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("| **mean of 2** | 3.00 | 4.00 | 4.00 | **1.25** |"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("| `agof` | 2.00 | 4.00 | 3.00 |"), std::string::npos) << r.out;  // groups
+  // per group against VQF, and trial by trial
+  EXPECT_NE(r.out.find("Largest group gap of `agof` behind VQF: +2.50° (30_disturbed_b)."), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| `agof` | 1.75 | 0 of 2 | 0 |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| `gda-xio` | 2.75 | 0 of 2 | 1: 30_disturbed_b (5.0 vs 1.5) |"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("IMU only"), std::string::npos) << r.out;  // no agof-imu rows
   EXPECT_NE(r.out.find("**FAIL**: over 2 trials"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("0.0200°"), std::string::npos) << r.out;  // 4.02 vs 4: the largest
   EXPECT_NE(r.out.find("- `agof`: AGOF"), std::string::npos) << r.out;
@@ -215,6 +220,15 @@ TEST(EvalCli, MarkdownFromResults) {
   ASSERT_EQ(m2.rc, 0) << m2.err;
   EXPECT_NE(m2.out.find("Not checked: `gda-xio` is not in these results"), std::string::npos) << m2.out;
   EXPECT_EQ(run({"--markdown", d.file("reference_vqf.csv")}).rc, 1);  // not marg-eval output
+  // an IMU-only filter's inclination beside VQF 6D's
+  const auto r3 = write_text(d.file("r3.csv"),
+                             "trial,filter,total_deg,heading_deg,inclination_deg,roll_deg,pitch_deg,yaw_deg\n"
+                             "01_undisturbed_a,agof-imu,9,9,0.75,1,1,1\n30_disturbed_b,agof-imu,9,9,0.45,1,1,1\n");
+  const auto m3 = run({"--markdown", r3, "--references", d.path()});
+  ASSERT_EQ(m3.rc, 0) << m3.err;
+  EXPECT_NE(m3.out.find("| trial | `agof-imu` | VQF 6D (published) | VQF (published) |"), std::string::npos) << m3.out;
+  EXPECT_NE(m3.out.find("| 01_undisturbed_a | 0.75 | **0.50** | **0.50** |"), std::string::npos) << m3.out;
+  EXPECT_NE(m3.out.find("| **mean of 2** | **0.60** | 0.75 | 0.75 |"), std::string::npos) << m3.out;
 }
 
 TEST(EvalCli, Groups) {
@@ -224,6 +238,48 @@ TEST(EvalCli, Groups) {
   EXPECT_TRUE(marg_eval::is_disturbed("34_disturbed_attached_magnet_3cm"));
   EXPECT_TRUE(marg_eval::is_disturbed("30_x"));
   EXPECT_FALSE(marg_eval::is_disturbed("broad_01_first70s"));
+  EXPECT_TRUE(marg_eval::is_disturbed("Jakob_iPhone4S_Dist_BackPocket"));
+  EXPECT_FALSE(marg_eval::is_disturbed("Thibaud_Nexus5_NoDist_AR"));
+}
+
+TEST(EvalCli, GroupsOfTheDatasets) {
+  using marg_eval::group_of;
+  // the 16 shared BROAD trials: 8 groups
+  const std::vector<std::pair<const char*, const char*>> broad = {
+      {"01_undisturbed_slow_rotation_A", "slow rotation"},
+      {"02_undisturbed_slow_rotation_B", "slow rotation"},
+      {"04_undisturbed_slow_rotation_with_breaks_A", "slow rotation"},
+      {"06_undisturbed_fast_rotation_A", "fast rotation"},
+      {"08_undisturbed_fast_rotation_with_breaks_A", "fast rotation"},
+      {"10_undisturbed_slow_translation_A", "slow translation"},
+      {"12_undisturbed_slow_translation_C", "slow translation"},
+      {"15_undisturbed_fast_translation_A", "fast translation"},
+      {"18_undisturbed_fast_translation_with_breaks_B", "fast translation"},
+      {"21_undisturbed_fast_combined", "combined"},
+      {"24_disturbed_tapping_A", "tapping and vibration"},
+      {"26_disturbed_phone_vibration_A", "tapping and vibration"},
+      {"28_disturbed_stationary_magnet_A", "stationary magnet"},
+      {"30_disturbed_stationary_magnet_C", "stationary magnet"},
+      {"32_disturbed_attached_magnet_1cm", "attached magnet"},
+      {"34_disturbed_attached_magnet_3cm", "attached magnet"}};
+  std::vector<std::string> names;
+  for (const auto& [t, g] : broad) {
+    EXPECT_EQ(group_of(t), g) << t;
+    EXPECT_EQ(marg_eval::dataset_of(t), marg_eval::Dataset::Broad) << t;
+    names.push_back(t);
+  }
+  const auto groups = marg_eval::group_trials(names);
+  ASSERT_EQ(groups.size(), 8u);
+  EXPECT_EQ(groups[0].name, "slow rotation");
+  EXPECT_EQ(groups[0].trials.size(), 3u);
+  EXPECT_EQ(groups[7].name, "attached magnet");
+  EXPECT_EQ(group_of("Jakob_iPhone4S_Dist_BackPocket"), "back pocket");
+  EXPECT_EQ(group_of("Jakob_iPhone4S_NoDist_Backpocket"), "back pocket");  // the dataset's spelling slip
+  EXPECT_EQ(group_of("Thibaud_Nexus5_NoDist_RunningHand"), "running, hand");
+  EXPECT_EQ(group_of("Guillaume_iPhone5_Dist_AR"), "AR");
+  EXPECT_EQ(marg_eval::dataset_of("Guillaume_iPhone5_Dist_AR"), marg_eval::Dataset::Tyrex);
+  EXPECT_EQ(marg_eval::dataset_of("broad_01_first70s"), marg_eval::Dataset::Other);
+  EXPECT_EQ(group_of("broad_01_first70s"), "broad_01_first70s");  // its own group
 }
 
 }  // namespace

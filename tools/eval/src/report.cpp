@@ -56,8 +56,9 @@ struct Reference {
 };
 
 // Reads the columns <prefix>...total_deg, <prefix>heading_deg, <prefix>inclination_deg.
+// `inclination_only`: a table with just <prefix>inclination_deg (VQF's 6D column).
 bool read_reference(const std::string& path, const std::string& prefix, const std::string& label,
-                    Reference& ref, std::string& error) {
+                    Reference& ref, std::string& error, bool inclination_only = false) {
   std::ifstream in(path);
   if (!in) return false;  // absent: the table goes without it
   ref.label = label;
@@ -81,6 +82,12 @@ bool read_reference(const std::string& path, const std::string& prefix, const st
     else if (ends("heading_deg") && c_heading < 0) c_heading = idx;
     else if (ends("inclination_deg") && c_incl < 0) c_incl = idx;
   }
+  if (inclination_only && c_trial >= 0 && c_incl >= 0 && c_total < 0 && c_heading < 0) {
+    c_total = c_incl;  // read, then replaced by NaN below
+    c_heading = c_incl;
+  } else if (inclination_only) {
+    return false;  // no such column: the table goes without it
+  }
   if (c_trial < 0 || c_total < 0 || c_heading < 0 || c_incl < 0) {
     error = path + ": expected columns trial and " + prefix + "*total_deg, " + prefix +
             "*heading_deg, " + prefix + "*inclination_deg";
@@ -99,6 +106,7 @@ bool read_reference(const std::string& path, const std::string& prefix, const st
       error = path + ":" + std::to_string(lineno) + ": malformed row";
       return false;
     }
+    if (inclination_only) e.total = e.heading = kNaN;
     ref.by_trial[at(c_trial)] = e;
   }
   return true;
@@ -153,14 +161,6 @@ void md_header(std::ostream& out, const std::string& first, const std::vector<Co
 }
 
 }  // namespace
-
-bool is_disturbed(const std::string& trial) {
-  const auto us = trial.find('_');
-  const std::string rest = us == std::string::npos ? "" : trial.substr(us + 1);
-  if (rest.rfind("undisturbed", 0) == 0) return false;
-  if (rest.rfind("disturbed", 0) == 0) return true;
-  return std::atoi(trial.c_str()) >= 24;
-}
 
 void print_table(std::ostream& out, const BatchResult& r, const std::vector<std::string>& filters) {
   std::size_t tw = std::string("mean over N trials").size();
@@ -268,8 +268,8 @@ bool format_markdown(const std::vector<ResultRow>& rows, const std::string& refe
   for (const auto& f : filters) cols.push_back(ours[f]);
   const std::size_t n_ours = cols.size();
 
-  Reference madgwick, vqf;
-  bool have_madgwick = false;
+  Reference madgwick, vqf, vqf6d;
+  bool have_madgwick = false, have_vqf6d = false;
   if (!reference_dir.empty()) {
     error.clear();
     have_madgwick = read_reference(reference_dir + "/reference_madgwick_mahony.csv", "madgwick",
@@ -278,6 +278,9 @@ bool format_markdown(const std::vector<ResultRow>& rows, const std::string& refe
     if (have_madgwick) cols.push_back(Column{madgwick.label, madgwick.by_trial});
     if (read_reference(reference_dir + "/reference_vqf.csv", "vqf9d", "VQF (published)", vqf, error))
       cols.push_back(Column{vqf.label, vqf.by_trial});
+    if (!error.empty()) return false;
+    have_vqf6d = read_reference(reference_dir + "/reference_vqf.csv", "vqf6d", "VQF 6D (published)", vqf6d,
+                                error, true);
     if (!error.empty()) return false;
   }
 
@@ -297,6 +300,89 @@ bool format_markdown(const std::vector<ResultRow>& rows, const std::string& refe
     }
     std::vector<double> v;
     for (const auto& c : cols) v.push_back(mean_of(c, trials, mt.m));
+    out << md_row("**mean of " + std::to_string(trials.size()) + "**", v) << "\n";
+  }
+
+  // Per group (groups.hpp), against VQF where its values are there.
+  const Column* vqf_col = nullptr;
+  for (const auto& c : cols)
+    if (c.label == vqf.label && !vqf.label.empty()) vqf_col = &c;
+  const auto agof_it = ours.find("agof");
+  const bool gap_col = vqf_col != nullptr && agof_it != ours.end();
+  const auto groups = group_trials(trials);
+  out << "### Per group: plain mean of the per-trial total RMSE (°)\n\n";
+  md_header(out, "group (trials)", cols);
+  for (const auto& g : groups) {
+    std::string head = g.name + " (";
+    if (dataset_of(g.trials.front()) == Dataset::Broad) {
+      for (std::size_t i = 0; i < g.trials.size(); ++i) head += (i ? " " : "") + g.trials[i].substr(0, 2);
+    } else {
+      head += std::to_string(g.trials.size());
+    }
+    head += ")";
+    std::vector<double> v;
+    for (const auto& c : cols) v.push_back(mean_of(c, g.trials, &marg_host::SampleError::total));
+    out << md_row(head, v);
+  }
+  {
+    std::vector<double> v;
+    for (const auto& c : cols) v.push_back(mean_of(c, trials, &marg_host::SampleError::total));
+    out << md_row("**all " + std::to_string(trials.size()) + "**", v) << "\n";
+  }
+  if (gap_col) {
+    double worst = -std::numeric_limits<double>::infinity();
+    std::string worst_group;
+    for (const auto& g : groups) {
+      const double d = mean_of(agof_it->second, g.trials, &marg_host::SampleError::total) -
+                       mean_of(*vqf_col, g.trials, &marg_host::SampleError::total);
+      if (d > worst) {
+        worst = d;
+        worst_group = g.name;
+      }
+    }
+    out << "Largest group gap of `agof` behind VQF: " << (worst >= 0 ? "+" : "") << fmt(worst, 2) << "° ("
+        << worst_group << ").\n\n";
+  }
+  if (vqf_col != nullptr) {
+    out << "### Against VQF, trial by trial (total RMSE)\n\n"
+        << "| filter | mean − VQF mean (°) | trials better than VQF | trials worse than VQF by > 3° |\n"
+        << "|---|---:|---:|---|\n";
+    for (std::size_t i = 0; i < n_ours; ++i) {
+      std::size_t better = 0;
+      std::string worse;
+      std::size_t n_worse = 0;
+      for (const auto& t : trials) {
+        const double a = value_of(cols[i], t, &marg_host::SampleError::total);
+        const double b = value_of(*vqf_col, t, &marg_host::SampleError::total);
+        if (!std::isfinite(a) || !std::isfinite(b)) continue;
+        if (a < b) ++better;
+        if (a > b + 3.0) {
+          ++n_worse;
+          worse += (worse.empty() ? "" : ", ") + t + " (" + fmt(a, 1) + " vs " + fmt(b, 1) + ")";
+        }
+      }
+      out << "| " << cols[i].label << " | "
+          << fmt(mean_of(cols[i], trials, &marg_host::SampleError::total) -
+                     mean_of(*vqf_col, trials, &marg_host::SampleError::total), 2)
+          << " | " << better << " of " << trials.size() << " | " << n_worse << (worse.empty() ? "" : ": " + worse)
+          << " |\n";
+    }
+    out << "\n";
+  }
+  const auto imu_it = ours.find("agof-imu");
+  if (imu_it != ours.end() && have_vqf6d) {
+    std::vector<Column> icols = {imu_it->second, Column{vqf6d.label, vqf6d.by_trial}};
+    if (agof_it != ours.end()) icols.push_back(agof_it->second);
+    if (vqf_col != nullptr) icols.push_back(*vqf_col);
+    out << "### IMU only (no magnetometer): inclination RMSE per trial (°)\n\n";
+    md_header(out, "trial", icols);
+    for (const auto& t : trials) {
+      std::vector<double> v;
+      for (const auto& c : icols) v.push_back(value_of(c, t, &marg_host::SampleError::inclination));
+      out << md_row(t, v);
+    }
+    std::vector<double> v;
+    for (const auto& c : icols) v.push_back(mean_of(c, trials, &marg_host::SampleError::inclination));
     out << md_row("**mean of " + std::to_string(trials.size()) + "**", v) << "\n";
   }
 
@@ -328,9 +414,13 @@ bool format_markdown(const std::vector<ResultRow>& rows, const std::string& refe
         << " | " << fmt(mean_of(cols[i], trials, &marg_host::SampleError::pitch), 2) << " | "
         << fmt(mean_of(cols[i], trials, &marg_host::SampleError::yaw), 2) << " |\n";
 
-  out << "\n### Check: `gda-xio` reproduces the published Madgwick values\n\n";
+  const bool all_tyrex = std::all_of(trials.begin(), trials.end(),
+                                     [](const std::string& t) { return dataset_of(t) == Dataset::Tyrex; });
   const auto gx = ours.find("gda-xio");
-  if (gx == ours.end()) {
+  if (!all_tyrex) out << "\n### Check: `gda-xio` reproduces the published Madgwick values\n\n";
+  if (all_tyrex) {
+    // TYREX publishes no per-trial Madgwick values to check against
+  } else if (gx == ours.end()) {
     out << "Not checked: `gda-xio` is not in these results (not registered in marg-eval yet).\n";
   } else if (!have_madgwick) {
     out << "Not checked: reference_madgwick_mahony.csv not found in the BROAD folder.\n";

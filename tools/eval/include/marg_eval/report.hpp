@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "marg_eval/evaluate.hpp"
+#include "marg_eval/groups.hpp"
 
 namespace marg_eval {
 
@@ -35,8 +36,5 @@ struct ResultRow {
 [[nodiscard]] bool format_markdown(const std::vector<ResultRow>& rows,
                                    const std::string& reference_dir, std::ostream& out,
                                    std::string& error);
-
-/// BROAD's grouping: trials 01–23 undisturbed, 24–39 disturbed (from the name).
-[[nodiscard]] bool is_disturbed(const std::string& trial);
 
 }  // namespace marg_eval
