@@ -35,8 +35,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod>=1.6)
 
 # Order matters only for targets used across folders: HAL first, then drivers, firmware,
-# the simulation and the host tools.
-foreach(area hal drivers firmware sim tools)
+# the formats library, the simulation and the host tools.
+foreach(area hal drivers firmware formats sim tools)
   if(EXISTS ${CMAKE_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()

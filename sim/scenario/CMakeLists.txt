@@ -3,4 +3,4 @@
 file(GLOB MARG_SCENARIO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(marg_scenario STATIC ${MARG_SCENARIO_SOURCES})
 target_include_directories(marg_scenario PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(marg_scenario PUBLIC marg_host marg_core Eigen3::Eigen PRIVATE marg_warnings)
+target_link_libraries(marg_scenario PUBLIC marg_formats marg_core Eigen3::Eigen PRIVATE marg_warnings)

@@ -4,4 +4,4 @@ marg_add_test(test_baselines test_gda.cpp test_fqa.cpp test_kf.cpp test_bad_inpu
 target_link_libraries(test_baselines PRIVATE marg_core)
 
 marg_add_test(test_baselines_broad test_broad.cpp)
-target_link_libraries(test_baselines_broad PRIVATE marg_core marg_host)
+target_link_libraries(test_baselines_broad PRIVATE marg_core marg_formats)

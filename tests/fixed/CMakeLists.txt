@@ -6,8 +6,8 @@ marg_add_test(test_agof_fixed
   test_agof_fixed_limits.cpp
   test_agof_fixed_golden.cpp)
 target_include_directories(test_agof_fixed PRIVATE ${CMAKE_SOURCE_DIR}/tests/core)
-target_link_libraries(test_agof_fixed PRIVATE marg_core marg_host)
+target_link_libraries(test_agof_fixed PRIVATE marg_core marg_formats)
 
 # Runs every BROAD trial through both cores and both presets (skipped where the data is absent).
 marg_add_test(test_agof_fixed_broad test_agof_fixed_broad.cpp)
-target_link_libraries(test_agof_fixed_broad PRIVATE marg_core marg_host)
+target_link_libraries(test_agof_fixed_broad PRIVATE marg_core marg_formats)

@@ -5,12 +5,12 @@
 # same thing on the host (node-sim's rig, the cores) over the same binary recording.
 add_executable(marg-qemu-ref qemu_ref.cpp)
 target_include_directories(marg-qemu-ref PRIVATE ${CMAKE_SOURCE_DIR}/firmware/targets/cortexm/include)
-target_link_libraries(marg-qemu-ref PRIVATE marg_node_rig marg_core marg_host marg_warnings)
+target_link_libraries(marg-qemu-ref PRIVATE marg_node_rig marg_core marg_formats marg_warnings)
 # The float core with scalar Eigen (the Cortex-M's arithmetic): see qemu_ref_novec.cpp.
 # The same reference over the fixed-core node (the images without an FPU run that node).
 add_executable(marg-qemu-ref-fixed qemu_ref.cpp)
 target_include_directories(marg-qemu-ref-fixed PRIVATE ${CMAKE_SOURCE_DIR}/firmware/targets/cortexm/include)
-target_link_libraries(marg-qemu-ref-fixed PRIVATE marg_node_rig_fixed marg_core marg_host marg_warnings)
+target_link_libraries(marg-qemu-ref-fixed PRIVATE marg_node_rig_fixed marg_core marg_formats marg_warnings)
 add_executable(marg-qemu-ref-novec qemu_ref_novec.cpp ${CMAKE_SOURCE_DIR}/firmware/core/src/agof.cpp)
 target_include_directories(marg-qemu-ref-novec PRIVATE ${CMAKE_SOURCE_DIR}/firmware/targets/cortexm/include
   ${CMAKE_SOURCE_DIR}/firmware/core/include)

@@ -4,7 +4,7 @@ marg_add_test(sim_scenario_tests
   test_magnetic.cpp
   test_kinematics.cpp
   test_scenarios.cpp)
-target_link_libraries(sim_scenario_tests PRIVATE marg_scenario marg_host marg_core)
+target_link_libraries(sim_scenario_tests PRIVATE marg_scenario marg_formats marg_core)
 target_compile_definitions(sim_scenario_tests PRIVATE
   MARG_SIM_TEST_OUT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 

@@ -5,6 +5,6 @@ if(MARG_BUILD_BENCH)
   target_link_libraries(marg-bench PRIVATE marg_core benchmark::benchmark marg_warnings)
 
   add_executable(marg-bench-reader bench_reader.cpp)
-  target_link_libraries(marg-bench-reader PRIVATE marg_host benchmark::benchmark marg_warnings)
+  target_link_libraries(marg-bench-reader PRIVATE marg_formats benchmark::benchmark marg_warnings)
   target_compile_definitions(marg-bench-reader PRIVATE MARG_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data")
 endif()

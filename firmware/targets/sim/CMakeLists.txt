@@ -3,13 +3,13 @@
 add_library(marg_node_rig STATIC rig.cpp)
 target_include_directories(marg_node_rig PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(marg_node_rig PUBLIC marg_app marg_proto marg_sim_replay marg_sim_chips marg_sim_bus
-  marg_drv_lsm6dsox marg_drv_lis3mdl marg_drv_icm20948 marg_drv_ak09916 marg_host PRIVATE marg_warnings)
+  marg_drv_lsm6dsox marg_drv_lis3mdl marg_drv_icm20948 marg_drv_ak09916 marg_formats PRIVATE marg_warnings)
 
 # The rig over the fixed-core application (tests/qemu's host reference for the no-FPU images).
 add_library(marg_node_rig_fixed STATIC EXCLUDE_FROM_ALL rig.cpp)
 target_include_directories(marg_node_rig_fixed PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(marg_node_rig_fixed PUBLIC marg_app_fixed marg_proto marg_sim_replay marg_sim_chips marg_sim_bus
-  marg_drv_lsm6dsox marg_drv_lis3mdl marg_drv_icm20948 marg_drv_ak09916 marg_host PRIVATE marg_warnings)
+  marg_drv_lsm6dsox marg_drv_lis3mdl marg_drv_icm20948 marg_drv_ak09916 marg_formats PRIVATE marg_warnings)
 
 # The output links (serial/pty/file via hal/linux's termios sink, TCP) are node-sim's only.
 add_executable(node-sim node_sim.cpp link.cpp)
