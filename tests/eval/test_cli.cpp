@@ -190,6 +190,7 @@ TEST(EvalCli, MarkdownFromResults) {
       "01_undisturbed_a,gda-xio,3,2,1,1,1,1\n"
       "30_disturbed_b,agof,4,3,2,1,1,1\n"
       "30_disturbed_b,gda-xio,5,4,3,1,1,1\n"
+
       "mean,agof,3,2.25,1.5,1,1,1\n");
   write_text(d.file("reference_madgwick_mahony.csv"),
              "trial,csv_available,madgwick9d_beta0.12_total_deg,madgwick9d_heading_deg,madgwick9d_inclination_deg,"
@@ -207,7 +208,7 @@ TEST(EvalCli, MarkdownFromResults) {
   // per group against VQF, and trial by trial
   EXPECT_NE(r.out.find("Largest group gap of `agof` behind VQF: +2.50° (30_disturbed_b)."), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("| `agof` | 1.75 | 0 of 2 | 0 |"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("| `gda-xio` | 2.75 | 0 of 2 | 1: 30_disturbed_b (5.0 vs 1.5) |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| `gda-xio` | 2.75 | 0 of 2 | 1 |"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("IMU only"), std::string::npos) << r.out;  // no agof-imu rows
   EXPECT_NE(r.out.find("**FAIL**: over 2 trials"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("0.0200°"), std::string::npos) << r.out;  // 4.02 vs 4: the largest
@@ -220,6 +221,13 @@ TEST(EvalCli, MarkdownFromResults) {
   ASSERT_EQ(m2.rc, 0) << m2.err;
   EXPECT_NE(m2.out.find("Not checked: `gda-xio` is not in these results"), std::string::npos) << m2.out;
   EXPECT_EQ(run({"--markdown", d.file("reference_vqf.csv")}).rc, 1);  // not marg-eval output
+  // an AGOF filter's trials worse than VQF by more than 3° are named
+  const auto r4 = write_text(d.file("r4.csv"),
+                             "trial,filter,total_deg,heading_deg,inclination_deg,roll_deg,pitch_deg,yaw_deg\n"
+                             "01_undisturbed_a,agof-paper,2,1.5,1,1,1,1\n30_disturbed_b,agof-paper,4.6,3,2,1,1,1\n");
+  const auto m4 = run({"--markdown", r4, "--references", d.path()});
+  ASSERT_EQ(m4.rc, 0) << m4.err;
+  EXPECT_NE(m4.out.find("| `agof-paper` | 2.05 | 0 of 2 | 1: 30_disturbed_b (4.6 vs 1.5) |"), std::string::npos) << m4.out;
   // an IMU-only filter's inclination beside VQF 6D's
   const auto r3 = write_text(d.file("r3.csv"),
                              "trial,filter,total_deg,heading_deg,inclination_deg,roll_deg,pitch_deg,yaw_deg\n"

@@ -358,7 +358,9 @@ bool format_markdown(const std::vector<ResultRow>& rows, const std::string& refe
         if (a < b) ++better;
         if (a > b + 3.0) {
           ++n_worse;
-          worse += (worse.empty() ? "" : ", ") + t + " (" + fmt(a, 1) + " vs " + fmt(b, 1) + ")";
+          // named for our AGOF filters only (the baselines' lists would swamp the table)
+          if (filters[i].rfind("agof", 0) == 0)
+            worse += (worse.empty() ? "" : ", ") + t + " (" + fmt(a, 1) + " vs " + fmt(b, 1) + ")";
         }
       }
       out << "| " << cols[i].label << " | "
@@ -389,11 +391,12 @@ bool format_markdown(const std::vector<ResultRow>& rows, const std::string& refe
   std::vector<std::string> undisturbed, disturbed;
   for (const auto& t : trials) (is_disturbed(t) ? disturbed : undisturbed).push_back(t);
   const auto range = [](const std::vector<std::string>& g) {
-    return g.empty() ? std::string() : g.front().substr(0, 2) + "–" + g.back().substr(0, 2);
+    if (g.empty() || dataset_of(g.front()) != Dataset::Broad) return std::string();
+    return g.front().substr(0, 2) + "–" + g.back().substr(0, 2) + " ";
   };
   out << "### Groups: plain mean of the per-trial RMSE (°)\n\n"
-      << "| filter | total, undisturbed " << range(undisturbed) << " (" << undisturbed.size()
-      << ") | total, disturbed " << range(disturbed) << " (" << disturbed.size() << ") | total, all ("
+      << "| filter | total, undisturbed " << range(undisturbed) << "(" << undisturbed.size()
+      << ") | total, disturbed " << range(disturbed) << "(" << disturbed.size() << ") | total, all ("
       << trials.size() << ") | heading, all | inclination, all |\n|---|---:|---:|---:|---:|---:|\n";
   for (const auto& c : cols) {
     out << "| " << c.label;
