@@ -3,4 +3,8 @@
 add_library(marg_hal INTERFACE)
 target_include_directories(marg_hal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 
-marg_add_subdirs()
+if(MARG_HAL_LINUX)
+  marg_add_subdirs()
+else()
+  marg_add_subdirs(EXCLUDE linux)
+endif()
