@@ -9,6 +9,8 @@ MARG_DEPS=(
   gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib libnewlib-arm-none-eabi qemu-system-arm
   socat chromium libjs-three fonts-dejavu-core
   python3 bsdextrautils  # tools/table1; `column` in tools/main-job
+  libsystemd-dev  # sd-bus: marg-recv --ble talks to BlueZ over D-Bus
+  dbus-daemon python3-dbus python3-gi  # the BLE tests: a private bus and the stand-in BlueZ
 )
 
 marg_install_deps() {

@@ -5,6 +5,12 @@ add_library(marg_recv_lib STATIC src/stream.cpp src/receiver.cpp src/io.cpp src/
 target_include_directories(marg_recv_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(marg_recv_lib PUBLIC marg_proto PRIVATE marg_warnings)
 
+# Bluetooth LE input (--ble): BlueZ's D-Bus API through libsystemd's sd-bus (libsystemd-dev).
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+add_library(marg_recv_ble STATIC src/ble.cpp)
+target_include_directories(marg_recv_ble PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(marg_recv_ble PUBLIC marg_hal PRIVATE PkgConfig::SYSTEMD marg_warnings)
+
 add_executable(marg-recv src/main.cpp)
 target_compile_definitions(marg-recv PRIVATE MARG_RECV_WEB_DIR="${CMAKE_CURRENT_SOURCE_DIR}/web")
-target_link_libraries(marg-recv PRIVATE marg_recv_lib marg_warnings)
+target_link_libraries(marg-recv PRIVATE marg_recv_lib marg_recv_ble marg_warnings)

@@ -1,5 +1,6 @@
 // marg-recv: receives the node's stream (binary frames, docs/protocol.md, or text lines) from
-// serial devices (also /dev/rfcomm*, ptys, files, stdin) and TCP (listening or connecting),
+// serial devices (also /dev/rfcomm*, ptys, files, stdin), TCP (listening or connecting) and
+// Bluetooth LE (a GATT central through BlueZ's D-Bus API),
 // counts what the link did to it, records CSV for marg-eval, and serves the live view.
 // One thread, one poll loop; see usage() and tools/recv/README.md.
 #include <poll.h>
@@ -14,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "marg_recv/ble.hpp"
 #include "marg_recv/http.hpp"
 #include "marg_recv/io.hpp"
 #include "marg_recv/receiver.hpp"
@@ -33,6 +35,7 @@ void on_signal(int) { g_stop = 1; }
 int usage() {
   std::fprintf(stderr,
       "usage: marg-recv [--serial PATH [--baud N]]... [--connect HOST:PORT]... [--listen [HOST:]PORT]\n"
+      "                 [--ble NAME_OR_ADDRESS]... [--ble-adapter hciN] [--ble-timeout S] [--send-hex HEX]...\n"
       "                 [--format binary|text] [--out FILE.csv] [--node N] [--out-all FILE.csv]\n"
       "                 [--http [HOST:]PORT] [--web-dir DIR] [--three-dir DIR] [--view-hz HZ]\n"
       "                 [--duration S] [--frames N] [--idle-timeout S] [--keep-open] [--once] [--quiet]\n"
@@ -41,6 +44,12 @@ int usage() {
       "  --connect H:P      TCP client, e.g. to a serial-to-TCP bridge (node-sim --tcp pairs with --listen)\n"
       "  --listen [H:]P     TCP server, one stream per accepted connection (host default 127.0.0.1,\n"
       "                     port 0 = any free port, printed on stderr)\n"
+      "  --ble NAME|ADDR    Bluetooth LE central through BlueZ (system bus): a Nordic UART Service or\n"
+      "                     HM-10 bridge by name or address; reconnects after a loss\n"
+      "  --ble-adapter A    adapter (hci0, or its object path; default the first one)\n"
+      "  --ble-timeout S    to find, connect and subscribe, and to come back after a loss (default 10)\n"
+      "  --send-hex HEX     downlink bytes written to the BLE bridge (write without response) once\n"
+      "                     subscribed, in order; e.g. --send-hex '01 02 0a'\n"
       "  --format F         binary (default) or text (node lines seq,t_us,qw,qx,qy,qz,0xFLAGS; node id 0)\n"
       "outputs:\n"
       "  --out FILE         t,qw,qx,qy,qz (t in s, initialised samples only: marg-eval --estimate)\n"
@@ -66,6 +75,12 @@ bool parse_ul(const char* s, unsigned long long max, unsigned long long& v) {
   v = std::strtoull(s, &end, 10);
   return end != s && *end == '\0' && v <= max;
 }
+
+struct BleInput {
+  std::string name;
+  std::unique_ptr<marg_recv::BleLink> link;
+  std::unique_ptr<marg_recv::StreamDecoder> dec;
+};
 
 struct Input {
   enum class Kind { Serial, Connect, Accepted } kind = Kind::Serial;
@@ -97,6 +112,9 @@ bool open_input(Input& in, std::string& err) {
 int main(int argc, char** argv) {
   std::vector<Input> inputs;
   std::vector<std::string> listen_specs;
+  std::vector<BleInput> bles;
+  marg_recv::BleOptions ble_opt;
+  std::vector<std::vector<std::uint8_t>> downlink;
   marg_recv::ReceiverOptions ro;
   marg_recv::Format format = marg_recv::Format::Binary;
   std::string http_spec, web_dir = MARG_RECV_WEB_DIR, three_dir;
@@ -124,6 +142,22 @@ int main(int argc, char** argv) {
       in.spec = argv[++i];
       in.name = "tcp " + in.spec;
       inputs.push_back(std::move(in));
+    } else if (a == "--ble" && has) {
+      BleInput b;
+      b.name = std::string("ble ") + argv[++i];
+      bles.push_back(std::move(b));  // the link is made after the loop, with all --ble-* options
+    } else if (a == "--ble-adapter" && has) {
+      ble_opt.adapter = argv[++i];
+    } else if (a == "--ble-timeout" && has) {
+      if (!parse_double(argv[++i], ble_opt.timeout_s) || ble_opt.timeout_s <= 0) return usage();
+    } else if (a == "--send-hex" && has) {
+      std::vector<std::uint8_t> bytes;
+      if (!marg_recv::parse_hex(argv[i + 1], bytes) || bytes.empty()) {
+        std::fprintf(stderr, "marg-recv: --send-hex '%s': not hex bytes\n", argv[i + 1]);
+        return usage();
+      }
+      ++i;
+      downlink.push_back(std::move(bytes));
     } else if (a == "--listen" && has) {
       listen_specs.push_back(argv[++i]);
     } else if (a == "--format" && has) {
@@ -166,8 +200,20 @@ int main(int argc, char** argv) {
       return usage();
     }
   }
-  if (inputs.empty() && listen_specs.empty()) return usage();
+  if (inputs.empty() && listen_specs.empty() && bles.empty()) return usage();
+  if (!downlink.empty() && bles.empty()) {
+    std::fprintf(stderr, "marg-recv: --send-hex needs a --ble link\n");
+    return usage();
+  }
   for (Input& in : inputs) in.dec = std::make_unique<marg_recv::StreamDecoder>(format);
+  ble_opt.keep_trying = keep_open;
+  for (BleInput& b : bles) {
+    marg_recv::BleOptions o = ble_opt;
+    o.target = b.name.substr(4);
+    b.link = std::make_unique<marg_recv::BleLink>(o);
+    b.dec = std::make_unique<marg_recv::StreamDecoder>(format);
+    for (const auto& d : downlink) b.link->send(d);
+  }
 
   struct sigaction sa{};
   sa.sa_handler = on_signal;
@@ -188,6 +234,13 @@ int main(int argc, char** argv) {
       return 1;
     }
     std::fprintf(stderr, "marg-recv: reading %s\n", in.name.c_str());
+  }
+  for (BleInput& b : bles) {
+    if (!b.link->open(err)) {
+      std::fprintf(stderr, "marg-recv: %s\n", err.c_str());
+      return 1;
+    }
+    std::fprintf(stderr, "marg-recv: reading %s\n", b.name.c_str());
   }
   std::vector<int> listeners;
   for (const std::string& spec : listen_specs) {
@@ -220,6 +273,7 @@ int main(int argc, char** argv) {
   const auto links = [&]() {
     std::vector<marg_recv::LinkInfo> l;
     for (const Input& in : inputs) l.push_back({in.name, in.fd >= 0, in.dec->counters()});
+    for (const BleInput& b : bles) l.push_back({b.name, b.link->streaming(), b.dec->counters()});
     return l;
   };
   if (http) {
@@ -234,6 +288,7 @@ int main(int argc, char** argv) {
   const Clock::time_point start = Clock::now();
   Clock::time_point next_stats = start + std::chrono::seconds(1);
   std::string reason = "signal";
+  bool input_failed = false;
   bool accepted_any = false;
   std::vector<pollfd> fds;
   std::vector<std::uint8_t> buf(65536);
@@ -255,6 +310,7 @@ int main(int argc, char** argv) {
     }
     bool any_open = false;
     for (const Input& in : inputs) any_open = any_open || !in.ended;
+    for (const BleInput& b : bles) any_open = any_open || !b.link->ended();
     if (!keep_open && !any_open && (listeners.empty() || (once && accepted_any))) {
       reason = "end of stream";
       break;
@@ -274,9 +330,11 @@ int main(int argc, char** argv) {
     for (const Input& in : inputs) fds.push_back({in.ended ? -1 : in.fd, POLLIN, 0});
     const std::size_t n_inputs = fds.size();
     for (int l : listeners) fds.push_back({l, POLLIN, 0});
+    int timeout_ms = http && http->event_clients() > 0 ? 10 : 100;
+    const std::size_t ble_at = fds.size();
+    for (const BleInput& b : bles) b.link->fill(fds, timeout_ms);
     const std::size_t http_at = fds.size();
     if (http) http->fill(fds);
-    const int timeout_ms = http && http->event_clients() > 0 ? 10 : 100;
     const int r = ::poll(fds.data(), fds.size(), timeout_ms);
     if (r < 0 && errno != EINTR) {
       std::fprintf(stderr, "marg-recv: poll: %s\n", std::strerror(errno));
@@ -332,6 +390,20 @@ int main(int argc, char** argv) {
         accepted_any = true;
       }
     }
+    (void)ble_at;  // the BLE links are processed every turn, whatever poll said of their bus
+    for (BleInput& b : bles) {
+      const bool was_ended = b.link->ended();
+      b.link->handle([&](hal::ConstBytes data) {
+        b.dec->feed(data, [&](const marg_recv::Sample& s) { rx.on_sample(s, b.name, now); });
+      });
+      for (const std::string& l : b.link->take_log()) std::fprintf(stderr, "marg-recv: %s: %s\n", b.name.c_str(), l.c_str());
+      if (!was_ended && b.link->failed()) input_failed = true;
+      else if (!was_ended && b.link->ended()) std::fprintf(stderr, "marg-recv: %s: end of stream\n", b.name.c_str());
+    }
+    if (input_failed) {
+      reason = "error";
+      break;
+    }
     if (http) {
       http->handle(fds.data() + http_at, fds.size() - http_at);
       for (const std::string& s : rx.due_samples(now)) http->broadcast("sample", s);
@@ -360,6 +432,16 @@ int main(int argc, char** argv) {
                         in.ended ? " (ended)" : "");
           line += b;
         }
+        for (const BleInput& bl : bles) {
+          const marg_recv::LinkCounters c = bl.dec->counters();
+          const marg_recv::BleCounters& k = bl.link->counters();
+          char b[240];
+          std::snprintf(b, sizeof b, " | %s: %s, %llu notifications, %llu B, crc %u, malformed %u, reconnects %llu",
+                        bl.name.c_str(), marg_recv::to_string(bl.link->state()),
+                        static_cast<unsigned long long>(k.notifications), static_cast<unsigned long long>(c.bytes),
+                        c.crc_errors, c.malformed, static_cast<unsigned long long>(k.reconnects));
+          line += b;
+        }
         std::fprintf(stderr, "%s\n", line.c_str());
       }
     }
@@ -373,10 +455,16 @@ int main(int argc, char** argv) {
   for (Input& in : inputs)
     if (in.fd >= 0) ::close(in.fd);
   for (int l : listeners) ::close(l);
+  for (BleInput& b : bles) {
+    b.link->close();
+    for (const std::string& l : b.link->take_log()) std::fprintf(stderr, "marg-recv: %s: %s\n", b.name.c_str(), l.c_str());
+  }
   const bool write_ok = rx.close();
   marg_recv::LinkCounters t;
-  for (const Input& in : inputs) {
-    const marg_recv::LinkCounters c = in.dec->counters();
+  std::vector<marg_recv::LinkCounters> all;
+  for (const Input& in : inputs) all.push_back(in.dec->counters());
+  for (const BleInput& b : bles) all.push_back(b.dec->counters());
+  for (const marg_recv::LinkCounters& c : all) {
     t.bytes += c.bytes;
     t.crc_errors += c.crc_errors;
     t.malformed += c.malformed;
@@ -403,6 +491,24 @@ int main(int argc, char** argv) {
                reason.c_str(), static_cast<unsigned long long>(rx.frames()), rx.nodes().size(), t.crc_errors,
                t.malformed, t.bad_version, t.resyncs, gaps, lost, ooo, static_cast<unsigned long long>(t.bytes),
                t.skipped_at_start);
+  for (const BleInput& b : bles) {
+    const marg_recv::BleCounters& k = b.link->counters();
+    const marg_recv::LinkCounters c = b.dec->counters();
+    std::fprintf(stderr,
+                 "marg-recv: %s: state=%s profile=%s notifications=%llu notify_bytes=%llu frames=%u crc_errors=%u "
+                 "malformed=%u connects=%llu reconnects=%llu disconnects=%llu failed_attempts=%llu writes=%llu "
+                 "write_bytes=%llu write_errors=%llu write_pending=%llu\n",
+                 b.name.c_str(), marg_recv::to_string(b.link->state()),
+                 b.link->pick().profile.empty() ? "-" : b.link->pick().profile.c_str(),
+                 static_cast<unsigned long long>(k.notifications), static_cast<unsigned long long>(k.bytes), c.frames,
+                 c.crc_errors, c.malformed, static_cast<unsigned long long>(k.connects),
+                 static_cast<unsigned long long>(k.reconnects), static_cast<unsigned long long>(k.disconnects),
+                 static_cast<unsigned long long>(k.attempts_failed), static_cast<unsigned long long>(k.writes),
+                 static_cast<unsigned long long>(k.write_bytes), static_cast<unsigned long long>(k.write_errors),
+                 static_cast<unsigned long long>(k.write_queued));
+    if (!b.link->error().empty()) std::fprintf(stderr, "marg-recv: %s: %s\n", b.name.c_str(), b.link->error().c_str());
+  }
+  if (input_failed) return 1;
   if (!write_ok) {
     std::fprintf(stderr, "marg-recv: writing the recording failed\n");
     return 1;
