@@ -18,8 +18,8 @@ endif()
 
 set(_ble_stream ${CMAKE_CURRENT_BINARY_DIR}/ble_stream.bin)
 set(_ble_sim_csv ${CMAKE_CURRENT_BINARY_DIR}/ble_sim.csv)
-add_test(NAME ble_stream COMMAND node-sim --recording ${CMAKE_SOURCE_DIR}/tests/data/broad_01_first70s.csv.gz
-  --serial ${_ble_stream} --out ${_ble_sim_csv})
+add_test(NAME ble_stream COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ble_stream.sh $<TARGET_FILE:node-sim>
+  ${CMAKE_SOURCE_DIR}/tests/data/broad_01_first70s.csv.gz ${_ble_stream} ${_ble_sim_csv})
 set_tests_properties(ble_stream PROPERTIES LABELS ble FIXTURES_SETUP ble_stream)
 
 foreach(t split reconnect errors hm10)
@@ -27,3 +27,8 @@ foreach(t split reconnect errors hm10)
   set_tests_properties(ble_${t} PROPERTIES LABELS ble TIMEOUT 120 FIXTURES_REQUIRED ble_stream
     ENVIRONMENT "MARG_RECV=$<TARGET_FILE:marg-recv>;STREAM=${_ble_stream};SIM_CSV=${_ble_sim_csv};CSV_COMPARE=$<TARGET_FILE:stream-csv-compare>;BLE_PYTHON=${BLE_PYTHON}")
 endforeach()
+
+# docs/protocol.md's BLE link budget table is tools/ble-budget's output, verbatim.
+add_test(NAME ble_budget_doc COMMAND bash -c
+  "python3 '${CMAKE_SOURCE_DIR}/tools/ble-budget/ble-budget' > '${CMAKE_CURRENT_BINARY_DIR}/ble_budget.md' && grep -qxFf '${CMAKE_CURRENT_BINARY_DIR}/ble_budget.md' '${CMAKE_SOURCE_DIR}/docs/protocol.md' && [ $(grep -cxFf '${CMAKE_CURRENT_BINARY_DIR}/ble_budget.md' '${CMAKE_SOURCE_DIR}/docs/protocol.md') -eq $(wc -l < '${CMAKE_CURRENT_BINARY_DIR}/ble_budget.md') ] || { echo 'docs/protocol.md: the BLE budget table differs from tools/ble-budget/ble-budget (regenerate it)'; exit 1; }")
+set_tests_properties(ble_budget_doc PROPERTIES LABELS ble)

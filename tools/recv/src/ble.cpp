@@ -317,7 +317,7 @@ int signal_trampoline(sd_bus_message* m, void* userdata, sd_bus_error* /*ret_err
 
 BleLink::BleLink(BleOptions o) : o_(std::move(o)) {}
 
-BleLink::~BleLink() { close(); }
+BleLink::~BleLink() { close(nullptr); }
 
 bool BleLink::open(std::string& err) {
   const int r = sd_bus_open_system(&bus_);
@@ -332,23 +332,28 @@ bool BleLink::open(std::string& err) {
   // unique name only; the paths are BlueZ's.)
   const std::string rule = "type='signal',interface='org.freedesktop.DBus.Properties',member='PropertiesChanged'";
   int m = sd_bus_add_match(bus_, &match_, rule.c_str(), signal_trampoline, this);
-  sd_bus_slot* removed = nullptr;
   if (m >= 0)
-    m = sd_bus_add_match(bus_, &removed,
+    m = sd_bus_add_match(bus_, &removed_match_,
                          "type='signal',interface='org.freedesktop.DBus.ObjectManager',member='InterfacesRemoved'",
                          signal_trampoline, this);
   if (m < 0) {
     err = std::string("ble: AddMatch on the system bus failed: ") + std::strerror(-m);
     return false;
   }
-  (void)sd_bus_slot_set_floating(removed, 1);  // lives as long as the bus
   deadline_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o_.timeout_s));
   begin_attempt();
   return true;
 }
 
-void BleLink::close() {
+void BleLink::close(const OnBytes& on_bytes) {
   if (bus_ == nullptr) return;
+  // Downlink bytes still queued or in flight go out first (bounded: 2 s), so that
+  // --send-hex with --frames N does not lose its commands to the stop.
+  const Clock::time_point drain_until = Clock::now() + std::chrono::seconds(2);
+  while (state_ == State::Streaming && (write_in_flight_ || !writes_.empty()) && Clock::now() < drain_until) {
+    handle(on_bytes);
+    (void)sd_bus_wait(bus_, 50000);
+  }
   // Bounded clean-up: stop notifying and disconnect so the bridge is free for the next central.
   const std::uint64_t usec = 2000000;
   auto sync_call = [&](const std::string& path, const char* iface, const char* member) {
@@ -372,6 +377,8 @@ void BleLink::close() {
   finished_slots_.clear();
   sd_bus_slot_unref(match_);
   match_ = nullptr;
+  sd_bus_slot_unref(removed_match_);
+  removed_match_ = nullptr;
   sd_bus_flush_close_unref(bus_);
   bus_ = nullptr;
   if (!ended()) state_ = State::Ended;
@@ -642,7 +649,7 @@ int BleLink::on_signal(sd_bus_message* m) {
     if (it == changed.end()) return 0;
     ++c_.notifications;
     c_.bytes += it->second.bytes.size();
-    if (on_bytes_ != nullptr && !it->second.bytes.empty())
+    if (on_bytes_ != nullptr && *on_bytes_ && !it->second.bytes.empty())
       (*on_bytes_)(hal::ConstBytes(it->second.bytes.data(), it->second.bytes.size()));
     return 0;
   }

@@ -456,7 +456,9 @@ int main(int argc, char** argv) {
     if (in.fd >= 0) ::close(in.fd);
   for (int l : listeners) ::close(l);
   for (BleInput& b : bles) {
-    b.link->close();
+    b.link->close([&](hal::ConstBytes data) {
+      b.dec->feed(data, [&](const marg_recv::Sample& s) { rx.on_sample(s, b.name, Clock::now()); });
+    });
     for (const std::string& l : b.link->take_log()) std::fprintf(stderr, "marg-recv: %s: %s\n", b.name.c_str(), l.c_str());
   }
   const bool write_ok = rx.close();

@@ -110,8 +110,9 @@ class BleLink {
   void handle(const OnBytes& on_bytes);
   /// Queues downlink bytes (written once streaming, in write_chunk pieces, in order).
   void send(const std::vector<std::uint8_t>& bytes);
-  /// Stops notifications and disconnects (bounded waits), then closes the bus.
-  void close();
+  /// Writes what is still queued, stops notifications and disconnects (bounded waits), then
+  /// closes the bus; notifications that arrive meanwhile still go to on_bytes.
+  void close(const OnBytes& on_bytes);
 
   [[nodiscard]] State state() const { return state_; }
   /// Gave up (Failed: never streamed; Ended: lost and did not come back in time).
@@ -152,6 +153,7 @@ class BleLink {
   BleOptions o_;
   sd_bus* bus_ = nullptr;
   sd_bus_slot* match_ = nullptr;
+  sd_bus_slot* removed_match_ = nullptr;
   State state_ = State::Idle;
   std::string error_;
   BleCounters c_;
