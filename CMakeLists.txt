@@ -8,7 +8,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 # Built on its own, everything is on. Added to another project (add_subdirectory or
 # FetchContent), only the firmware libraries are: the cores need Eigen and nothing else.
-option(MARG_BUILD_TOOLS "Build the host tools, the simulation and the node programs (needs zlib, libgpiod)" ${PROJECT_IS_TOP_LEVEL})
+option(MARG_BUILD_TOOLS "Build the host tools, the simulation and the node programs (needs zlib, libgpiod, libsystemd)" ${PROJECT_IS_TOP_LEVEL})
 option(MARG_BUILD_TESTS "Build the GoogleTest suite (needs MARG_BUILD_TOOLS)" ${PROJECT_IS_TOP_LEVEL})
 option(MARG_BUILD_BENCH "Build the Google Benchmark executables (needs MARG_BUILD_TOOLS)" ${PROJECT_IS_TOP_LEVEL})
 option(MARG_FORMATS "Build marg::formats, the recording reader/writer and metrics (needs zlib)" ${PROJECT_IS_TOP_LEVEL})
