@@ -36,7 +36,7 @@ else()
 endif()
 
 file(GLOB MARG_CM_CORE_SRC CONFIGURE_DEPENDS ${MARG_ROOT}/firmware/core/src/*.cpp)
-file(GLOB MARG_CM_APP_SRC CONFIGURE_DEPENDS ${MARG_ROOT}/firmware/app/src/*.cpp
+file(GLOB MARG_CM_APP_SRC CONFIGURE_DEPENDS ${MARG_ROOT}/firmware/app/src/*.cpp ${MARG_ROOT}/firmware/calib/src/*.cpp
   ${MARG_ROOT}/firmware/proto/src/*.cpp)
 file(GLOB MARG_CM_DRV_SRC CONFIGURE_DEPENDS ${MARG_ROOT}/drivers/*/src/*.cpp)
 file(GLOB MARG_CM_DRV_INC LIST_DIRECTORIES true ${MARG_ROOT}/drivers/*/include)
@@ -48,7 +48,7 @@ set(MARG_CM_SIMBUS_SRC ${MARG_ROOT}/sim/bus/src/register_model.cpp ${MARG_CM_DIR
 
 set(MARG_CM_FW_INC
   ${MARG_ROOT}/hal/include ${MARG_HALCM_DIR}/include ${MARG_ROOT}/firmware/core/include
-  ${MARG_ROOT}/firmware/app/include ${MARG_ROOT}/firmware/proto/include ${MARG_CM_DRV_INC}
+  ${MARG_ROOT}/firmware/app/include ${MARG_ROOT}/firmware/calib/include ${MARG_ROOT}/firmware/proto/include ${MARG_CM_DRV_INC}
   ${MARG_CM_DIR}/include)
 # simstatic first: its sim/clock.hpp, sim/bus.hpp, sim/fault.hpp replace the host's.
 set(MARG_CM_SIM_INC ${MARG_CM_DIR}/simstatic/include ${MARG_ROOT}/sim/bus/include ${MARG_ROOT}/sim/chips/include)

@@ -1,0 +1,124 @@
+// Magnetometer hard- and soft-iron calibration: an ellipsoid fit over a bounded point set.
+//
+// Model (stated once, used everywhere): m_cal = S · (m_raw − h), h the hard iron in µT, S a
+// symmetric 3×3 soft-iron matrix normalised to det S = 1 (the fit cannot tell a scale of S
+// from a scale of the field, so the field keeps the chip's geometric-mean sensitivity).
+//
+// Memory: the calibrator keeps at most one point per equal-area direction bin (80 bins, see
+// sphere_bins.hpp), never the stream: sizeof(MagCalibrator) is fixed (about 1.7 KiB). A new
+// sample replaces a bin's point when it lies nearer that bin's centre. The bins are taken
+// about a running centre (min/max midpoint first, then a sphere fit of the stored points, the
+// points re-binned), so coverage() is meaningful while the user turns the board.
+// fit() solves the 9-parameter algebraic ellipsoid (double precision, normal equations of
+// centred, scaled points), rejects outlying points (residual beyond 4 robust sigmas) and
+// refits once, then recomputes coverage in the calibrated frame and checks the result.
+#pragma once
+
+#include <cstdint>
+
+#include "calib/sphere_bins.hpp"
+#include "calib/vec.hpp"
+
+namespace calib {
+
+enum class MagRefusal : std::uint8_t {
+  None = 0,
+  TooFewPoints,     ///< fewer stored points than min_points
+  UnderCovered,     ///< coverage below min_coverage, or a direction's cap not visited
+  IllConditioned,   ///< the normal equations are (near) singular
+  NotEllipsoid,     ///< the fitted quadric is not an ellipsoid
+  SoftIronTooStrong,///< axis ratio of the fitted ellipsoid above max_axis_ratio
+  FieldImplausible, ///< fitted field norm outside [min_field_uT, max_field_uT]
+  HardIronTooLarge, ///< |h| above max_hard_iron_uT
+  ResidualTooLarge, ///< RMS residual after calibration above max_residual_rel · field
+};
+[[nodiscard]] const char* to_string(MagRefusal r);
+
+struct MagSettings {
+  int min_points = 40;
+  float min_coverage = 0.75f;          ///< share of the 80 bins visited (calibrated frame)
+  float min_cap_share = 0.5f;          ///< each ±x/±y/±z 45° cap at least this share visited
+  float max_condition = 1e7f;          ///< of the scaled 9×9 normal matrix
+  float max_axis_ratio = 1.5f;         ///< longest / shortest ellipsoid axis
+  float min_field_uT = 15.0f;
+  float max_field_uT = 100.0f;
+  float max_hard_iron_uT = 500.0f;
+  float max_residual_rel = 0.03f;      ///< RMS(|m_cal| − B) / B
+  float outlier_sigmas = 4.0f;         ///< robust sigmas beyond which a point is dropped
+  float acc_tolerance_m_s2 = 1.5f;     ///< |a| within g ± this: the accelerometer shows "up" (dip)
+};
+
+struct MagResult {
+  MagRefusal refusal = MagRefusal::TooFewPoints;  ///< the first check that failed (None: usable)
+  std::uint32_t refusals = 0;   ///< every check that failed: bit (1 << MagRefusal)
+  V3 hard_iron_uT;
+  float soft_iron[9] = {1.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0.0f, 0.0f, 1.0f};  ///< row-major
+  float field_uT = 0.0f;        ///< fitted field norm B
+  float coverage = 0.0f;        ///< share of bins visited by calibrated directions
+  std::uint32_t missing = 0;    ///< Direction mask of caps not covered
+  float residual_before_uT = 0.0f;  ///< RMS(|m_raw| − mean |m_raw|)
+  float residual_after_uT = 0.0f;   ///< RMS(|m_cal| − B)
+  float spread_before = 0.0f;   ///< std(|m|)/mean(|m|) before (relative)
+  float spread_after = 0.0f;    ///< the same after calibration
+  float dip_deg = 0.0f;         ///< median dip of the calibrated field below the horizontal
+  float dip_spread_deg = 0.0f;  ///< 1.4826 · median |dip − median dip|
+  std::uint16_t dip_points = 0; ///< points with a usable accelerometer (0: no dip)
+  float condition = 0.0f;       ///< of the scaled normal matrix
+  float axis_ratio = 0.0f;
+  std::uint16_t points = 0;     ///< points used in the final fit
+  std::uint16_t outliers = 0;   ///< points dropped as outliers
+
+  [[nodiscard]] bool ok() const { return refusal == MagRefusal::None; }
+};
+
+/// One line for the user: "ok" or the reason, with the figures and the missing directions,
+/// e.g. "under-covered: 52% of directions (need 75%); missing +z, -x". Returns the length.
+std::uint32_t describe(const MagResult& r, const MagSettings& s, char* buf, std::uint32_t n);
+
+class MagCalibrator {
+ public:
+  explicit MagCalibrator(const MagSettings& s = {}) : s_(s) { reset(); }
+  void reset();
+
+  /// One magnetometer sample (µT, already mounting-aligned) and, optionally, the accelerometer
+  /// at that instant (m/s²; nullptr when absent) for the dip. Non-finite or absurd (> 2 mT)
+  /// samples are counted and ignored. Bounded work: one bin look-up; every 16th new point a
+  /// re-centring over the stored points (80 at most).
+  void add(const V3& m_uT, const V3* acc_m_s2 = nullptr);
+
+  /// Running coverage about the running centre (for progress displays).
+  [[nodiscard]] float coverage() const { return bins_.coverage(); }
+  [[nodiscard]] std::uint32_t missing() const { return bins_.missing(s_.min_cap_share); }
+  [[nodiscard]] int points() const { return bins_.count(); }
+  [[nodiscard]] std::uint32_t samples() const { return samples_; }
+  [[nodiscard]] std::uint32_t ignored() const { return ignored_; }
+  [[nodiscard]] V3 running_centre() const { return centre_; }
+
+  /// The fit over the stored points (does not change the calibrator; bounded work).
+  [[nodiscard]] MagResult fit() const;
+
+  [[nodiscard]] const MagSettings& settings() const { return s_; }
+
+  struct Point {
+    float m[3];
+    std::int16_t a[3];     ///< accelerometer direction, Q14 (valid when has_acc)
+    std::uint8_t score;    ///< centrality in the bin, 0 (centre) .. 255 (edge)
+    std::uint8_t has_acc;
+  };
+
+ private:
+  void recentre();
+  void place(const Point& p);
+
+  MagSettings s_;
+  Point pts_[SphereBins::kBins];
+  BinSet bins_;
+  V3 centre_;
+  V3 lo_, hi_;
+  std::uint32_t samples_ = 0;
+  std::uint32_t ignored_ = 0;
+  std::uint16_t new_points_ = 0;
+  bool fitted_centre_ = false;
+};
+
+}  // namespace calib

@@ -1,0 +1,240 @@
+// Accelerometer six-pose calibration (see acc.hpp).
+#include "calib/acc.hpp"
+
+#include <cmath>
+
+#include "linalg.hpp"
+
+namespace calib {
+namespace {
+
+bool finite3(const V3& v) { return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]); }
+float norm3(const V3& v) { return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
+float angle_between(const V3& a, const V3& b) {
+  const float c[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+  return std::atan2(std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]), a[0] * b[0] + a[1] * b[1] + a[2] * b[2]);
+}
+V3 axis_dir(int d) {
+  V3 v;
+  v[d / 2] = (d % 2 == 0) ? 1.0f : -1.0f;
+  return v;
+}
+
+}  // namespace
+
+const char* to_string(PoseCheck c) {
+  switch (c) {
+    case PoseCheck::Collecting: return "collecting";
+    case PoseCheck::Accepted: return "accepted";
+    case PoseCheck::Replaced: return "replaced";
+    case PoseCheck::Duplicate: return "duplicate";
+    case PoseCheck::Moving: return "moving";
+    case PoseCheck::NotGravity: return "not-gravity";
+    case PoseCheck::Full: return "full";
+    case PoseCheck::BadSamples: return "bad-samples";
+  }
+  return "?";
+}
+
+const char* to_string(AccRefusal r) {
+  switch (r) {
+    case AccRefusal::None: return "ok";
+    case AccRefusal::TooFewPoses: return "too-few-poses";
+    case AccRefusal::FacesMissing: return "faces-missing";
+    case AccRefusal::IllConditioned: return "ill-conditioned";
+    case AccRefusal::Implausible: return "implausible";
+    case AccRefusal::ResidualTooLarge: return "residual-too-large";
+  }
+  return "?";
+}
+
+std::uint32_t describe(const AccResult& r, char* buf, std::uint32_t n) {
+  if (n == 0) return 0;
+  std::uint32_t k = 0;
+  auto put = [&](const char* t) {
+    for (; *t != '\0' && k + 1 < n; ++t) buf[k++] = *t;
+    buf[k] = '\0';
+  };
+  put(to_string(r.refusal));
+  if (r.missing != 0) {
+    char t[40];
+    direction_list(r.missing, t, sizeof t);
+    put("; no pose with ");
+    put(t);
+    put(" up");
+  }
+  buf[k] = '\0';
+  return k;
+}
+
+void AccCalibrator::reset() {
+  n_poses_ = 0;
+  last_ = PoseCheck::Collecting;
+  open_ = bad_ = false;
+  n_ = 0;
+}
+
+PoseCheck AccCalibrator::add(std::uint64_t t_us, const V3& a, const V3& w) {
+  if (!open_) {
+    open_ = true;
+    bad_ = false;
+    t0_ = t_us;
+    a0_ = a;
+    w0_ = w;
+    n_ = 0;
+    for (int i = 0; i < 3; ++i) sa_[i] = saa_[i] = sw_[i] = sww_[i] = 0.0f;
+  }
+  if (!finite3(a) || !finite3(w) || t_us < t0_) {
+    bad_ = true;
+  } else {
+    for (int i = 0; i < 3; ++i) {
+      const float da = a[i] - a0_[i], dw = w[i] - w0_[i];
+      sa_[i] += da;
+      saa_[i] += da * da;
+      sw_[i] += dw;
+      sww_[i] += dw * dw;
+    }
+    ++n_;
+  }
+  if (t_us >= t0_ && static_cast<float>(t_us - t0_) >= s_.pose_s * 1e6f) {
+    open_ = false;
+    last_ = close_block();
+    return last_;
+  }
+  return PoseCheck::Collecting;
+}
+
+PoseCheck AccCalibrator::close_block() {
+  if (bad_ || n_ < 3) return PoseCheck::BadSamples;
+  const float n = static_cast<float>(n_);
+  AccPose p;
+  float sa = 0.0f, sw = 0.0f;
+  for (int i = 0; i < 3; ++i) {
+    const float ma = sa_[i] / n, mw = sw_[i] / n;
+    p.mean_m_s2[i] = a0_[i] + ma;
+    const float va = saa_[i] / n - ma * ma, vw = sww_[i] / n - mw * mw;
+    sa = va > sa ? va : sa;
+    sw = vw > sw ? vw : sw;
+  }
+  p.std_m_s2 = std::sqrt(sa);
+  p.samples = n_;
+  if (p.std_m_s2 > s_.max_acc_std_m_s2 || std::sqrt(sw) > s_.max_gyro_std_rad_s) return PoseCheck::Moving;
+  if (std::fabs(norm3(p.mean_m_s2) - s_.g_m_s2) > s_.g_tolerance_m_s2) return PoseCheck::NotGravity;
+  for (int k = 0; k < n_poses_; ++k) {
+    if (angle_between(p.mean_m_s2, poses_[k].mean_m_s2) < s_.min_separation_rad) {
+      if (p.std_m_s2 < poses_[k].std_m_s2) {
+        poses_[k] = p;
+        return PoseCheck::Replaced;
+      }
+      return PoseCheck::Duplicate;
+    }
+  }
+  if (n_poses_ >= kMaxPoses) return PoseCheck::Full;
+  poses_[n_poses_++] = p;
+  return PoseCheck::Accepted;
+}
+
+std::uint32_t AccCalibrator::faces() const {
+  std::uint32_t m = 0;
+  for (int k = 0; k < n_poses_; ++k)
+    for (int d = 0; d < kDirections; ++d)
+      if (angle_between(poses_[k].mean_m_s2, axis_dir(d)) < s_.face_cone_rad) m |= 1u << d;
+  return m;
+}
+
+AccResult AccCalibrator::fit() const {
+  AccResult r;
+  r.poses = n_poses_;
+  r.missing = ~faces() & ((1u << kDirections) - 1u);
+  {
+    double s = 0.0;
+    for (int k = 0; k < n_poses_; ++k) {
+      const double e = static_cast<double>(norm3(poses_[k].mean_m_s2) - s_.g_m_s2);
+      s += e * e;
+    }
+    r.residual_before_m_s2 = n_poses_ > 0 ? static_cast<float>(std::sqrt(s / n_poses_)) : 0.0f;
+  }
+  if (n_poses_ < 6) {
+    r.refusal = AccRefusal::TooFewPoses;
+    return r;
+  }
+  if (r.missing != 0) {
+    r.refusal = AccRefusal::FacesMissing;
+    return r;
+  }
+  const double g = static_cast<double>(s_.g_m_s2);
+  double o[3] = {0.0, 0.0, 0.0}, k[3] = {1.0, 1.0, 1.0};
+  double se = 0.0;
+  for (int it = 0; it < 20; ++it) {
+    double N[6][6] = {}, b[6] = {};
+    se = 0.0;
+    for (int q = 0; q < n_poses_; ++q) {
+      double d[3], u[3];
+      for (int i = 0; i < 3; ++i) {
+        d[i] = static_cast<double>(poses_[q].mean_m_s2[i]) - o[i];
+        u[i] = k[i] * d[i];
+      }
+      const double un = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+      const double res = un - g;
+      se += res * res;
+      double J[6];
+      for (int i = 0; i < 3; ++i) {
+        J[i] = -k[i] * u[i] / un;
+        J[3 + i] = d[i] * u[i] / un;
+      }
+      for (int i = 0; i < 6; ++i) {
+        b[i] -= J[i] * res;
+        for (int j = 0; j < 6; ++j) N[i][j] += J[i] * J[j];
+      }
+    }
+    if (it == 0) {
+      double t[6][6], w[6], v[6][6];
+      for (int i = 0; i < 6; ++i)
+        for (int j = 0; j < 6; ++j) t[i][j] = N[i][j];
+      detail::jacobi_eigen<6>(t, w, v);
+      double lo = w[0], hi = w[0];
+      for (double x : w) {
+        lo = x < lo ? x : lo;
+        hi = x > hi ? x : hi;
+      }
+      if (!(lo > 0.0) || hi / lo > 1e8) {
+        r.refusal = AccRefusal::IllConditioned;
+        return r;
+      }
+    }
+    double step[6];
+    if (!detail::cholesky_solve<6>(N, b, step)) {
+      r.refusal = AccRefusal::IllConditioned;
+      return r;
+    }
+    double sn = 0.0;
+    for (int i = 0; i < 3; ++i) {
+      o[i] += step[i];
+      k[i] += step[3 + i];
+      sn += step[i] * step[i] + step[3 + i] * step[3 + i];
+    }
+    if (sn < 1e-20) break;
+  }
+  se = 0.0;
+  for (int q = 0; q < n_poses_; ++q) {
+    double u[3];
+    for (int i = 0; i < 3; ++i) u[i] = k[i] * (static_cast<double>(poses_[q].mean_m_s2[i]) - o[i]);
+    const double e = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) - g;
+    se += e * e;
+  }
+  for (int i = 0; i < 3; ++i) {
+    r.offset_m_s2[i] = static_cast<float>(o[i]);
+    r.scale[i] = static_cast<float>(k[i]);
+  }
+  r.residual_after_m_s2 = static_cast<float>(std::sqrt(se / n_poses_));
+  r.refusal = AccRefusal::None;
+  for (int i = 0; i < 3; ++i)
+    if (!(std::fabs(r.offset_m_s2[i]) <= s_.max_offset_m_s2) || !(r.scale[i] >= s_.min_scale) ||
+        !(r.scale[i] <= s_.max_scale))
+      r.refusal = AccRefusal::Implausible;
+  if (r.refusal == AccRefusal::None && !(r.residual_after_m_s2 <= s_.max_residual_m_s2))
+    r.refusal = AccRefusal::ResidualTooLarge;
+  return r;
+}
+
+}  // namespace calib

@@ -1,0 +1,145 @@
+// Magnetometer ellipsoid fit on synthetic data with known hard and soft iron.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "calib/mag.hpp"
+#include "synth.hpp"
+
+using namespace calib_test;
+
+namespace {
+
+calib_test::Errors issue_errors() {
+  Errors e;
+  // symmetric soft iron with 0.9..1.1 scales and ±0.05 off-diagonals; hard iron (25, −40, 15)
+  const double A[3][3] = {{1.08, 0.05, -0.03}, {0.05, 0.92, 0.04}, {-0.03, 0.04, 1.02}};
+  std::memcpy(e.A, A, sizeof A);
+  e.b[0] = 25.0; e.b[1] = -40.0; e.b[2] = 15.0;
+  return e;
+}
+
+// S_true = c · A⁻¹ with det S = 1: compare S against A⁻¹ / det(A⁻¹)^(1/3).
+void expected_soft_iron(const Errors& e, double (&S)[3][3]) {
+  const double (&a)[3][3] = e.A;
+  const double det = a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+                     a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+  double inv[3][3];
+  inv[0][0] = (a[1][1] * a[2][2] - a[1][2] * a[2][1]) / det;
+  inv[0][1] = (a[0][2] * a[2][1] - a[0][1] * a[2][2]) / det;
+  inv[0][2] = (a[0][1] * a[1][2] - a[0][2] * a[1][1]) / det;
+  inv[1][0] = (a[1][2] * a[2][0] - a[1][0] * a[2][2]) / det;
+  inv[1][1] = (a[0][0] * a[2][2] - a[0][2] * a[2][0]) / det;
+  inv[1][2] = (a[0][2] * a[1][0] - a[0][0] * a[1][2]) / det;
+  inv[2][0] = (a[1][0] * a[2][1] - a[1][1] * a[2][0]) / det;
+  inv[2][1] = (a[0][1] * a[2][0] - a[0][0] * a[2][1]) / det;
+  inv[2][2] = (a[0][0] * a[1][1] - a[0][1] * a[1][0]) / det;
+  const double c = std::cbrt(det);  // det(A⁻¹) = 1/det → scale by det^(1/3)
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) S[i][j] = inv[i][j] * c;
+}
+
+// Feeds n samples of random orientations (optionally only those whose sensor-frame field has
+// a non-negative component along +z) with Gaussian noise.
+void feed(calib::MagCalibrator& cal, const Errors& e, int n, double noise_uT, unsigned seed,
+          bool half = false) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> nz(0.0, noise_uT);
+  for (int k = 0; k < n; ++k) {
+    const Rot r = random_rot(rng);
+    calib::V3 m = r.to_sensor(kField);
+    if (half && m[2] < 0.0f) continue;
+    for (int i = 0; i < 3; ++i) m[i] += static_cast<float>(nz(rng));
+    const calib::V3 a = r.to_sensor(kGravity);
+    cal.add(distort(m, e), &a);
+  }
+}
+
+}  // namespace
+
+TEST(MagFit, RecoversHardAndSoftIronWithinTheIssueBounds) {
+  const Errors e = issue_errors();
+  calib::MagCalibrator cal;
+  feed(cal, e, 4000, 0.3, 1);
+  EXPECT_GT(cal.coverage(), 0.95f);
+  const calib::MagResult r = cal.fit();
+  char text[160];
+  calib::describe(r, cal.settings(), text, sizeof text);
+  ASSERT_TRUE(r.ok()) << text;
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(r.hard_iron_uT[i], e.b[i], 0.5) << "axis " << i;
+  double S[3][3];
+  expected_soft_iron(e, S);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) EXPECT_NEAR(r.soft_iron[3 * i + j], S[i][j], 0.01) << i << j;
+  EXPECT_LT(r.residual_after_uT, 0.6f);
+  EXPECT_GT(r.residual_before_uT, 5.0f);
+  EXPECT_LT(r.spread_after, r.spread_before);
+  const double field = std::sqrt(kField[0] * kField[0] + kField[2] * kField[2]);
+  EXPECT_NEAR(r.field_uT, field, 0.05 * field);
+  EXPECT_GT(r.dip_points, 20);
+  EXPECT_NEAR(r.dip_deg, std::atan2(44.0, 20.0) * 57.29578, 0.5);
+  EXPECT_EQ(r.missing, 0u);
+}
+
+TEST(MagFit, HalfCoveredTumbleIsRefusedNamingTheMissingDirections) {
+  const Errors e = issue_errors();
+  calib::MagCalibrator cal;
+  feed(cal, e, 4000, 0.3, 2, /*half=*/true);
+  const calib::MagResult r = cal.fit();
+  EXPECT_EQ(r.refusal, calib::MagRefusal::UnderCovered);
+  EXPECT_TRUE(r.missing & (1u << calib::kNegZ));
+  char text[160];
+  calib::describe(r, cal.settings(), text, sizeof text);
+  EXPECT_NE(std::strstr(text, "under-covered"), nullptr) << text;
+  EXPECT_NE(std::strstr(text, "-z"), nullptr) << text;
+  // the running view (what the user sees while turning) says the same
+  EXPECT_TRUE(cal.missing() & (1u << calib::kNegZ));
+}
+
+TEST(MagFit, TooFewPointsAndImplausibleField) {
+  calib::MagCalibrator cal;
+  const calib::V3 m{{10.0f, 0.0f, 0.0f}};
+  for (int k = 0; k < 100; ++k) cal.add(m);
+  EXPECT_EQ(cal.fit().refusal, calib::MagRefusal::TooFewPoints);
+
+  // A 120 µT field (a magnet on the desk) is refused as implausible.
+  Errors e;
+  calib::MagCalibrator big;
+  std::mt19937 rng(3);
+  for (int k = 0; k < 3000; ++k) {
+    calib::V3 v = random_rot(rng).to_sensor(kField);
+    for (float& x : v.v) x *= 2.5f;
+    big.add(v);
+  }
+  const calib::MagResult r = big.fit();
+  EXPECT_EQ(r.refusal, calib::MagRefusal::FieldImplausible);
+  EXPECT_NEAR(r.field_uT, 120.8f, 1.0f);
+}
+
+TEST(MagFit, NonFiniteAndAbsurdSamplesAreCountedNotStored) {
+  calib::MagCalibrator cal;
+  cal.add(calib::V3{{NAN, 0.0f, 0.0f}});
+  cal.add(calib::V3{{0.0f, INFINITY, 0.0f}});
+  cal.add(calib::V3{{1e6f, 0.0f, 0.0f}});
+  EXPECT_EQ(cal.ignored(), 3u);
+  EXPECT_EQ(cal.samples(), 0u);
+  EXPECT_EQ(cal.points(), 0);
+}
+
+TEST(MagFit, OutliersFromADisturbanceAreDropped) {
+  const Errors e = issue_errors();
+  calib::MagCalibrator cal;
+  feed(cal, e, 3000, 0.3, 4);
+  // a burst of disturbed samples (a steel object passing by): +30 µT on x
+  std::mt19937 rng(5);
+  for (int k = 0; k < 40; ++k) {
+    calib::V3 m = random_rot(rng).to_sensor(kField);
+    m[0] += 30.0f;
+    cal.add(distort(m, e));
+  }
+  const calib::MagResult r = cal.fit();
+  ASSERT_TRUE(r.ok());
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(r.hard_iron_uT[i], e.b[i], 0.5);
+}
