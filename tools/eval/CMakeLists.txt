@@ -4,7 +4,7 @@ find_package(Threads REQUIRED)
 file(GLOB MARG_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(marg_eval_lib STATIC ${MARG_EVAL_SOURCES})
 target_include_directories(marg_eval_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(marg_eval_lib PUBLIC marg_host marg_core Threads::Threads ZLIB::ZLIB
+target_link_libraries(marg_eval_lib PUBLIC marg_host marg_core marg_calibrate_lib Threads::Threads ZLIB::ZLIB
                       PRIVATE marg_warnings)
 
 add_executable(marg-eval main.cpp)

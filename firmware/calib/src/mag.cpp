@@ -11,6 +11,7 @@ namespace {
 constexpr int kN = SphereBins::kBins;
 constexpr float kMaxAbs_uT = 2000.0f;
 constexpr float kRadToDeg = 57.2957795f;
+constexpr float kMinSpan_uT = 20.0f;  // min/max box diagonal before points are stored
 
 bool finite3(const V3& v) { return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]); }
 float norm3(const float* v) { return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
@@ -169,6 +170,27 @@ void MagCalibrator::reset() {
   samples_ = ignored_ = 0;
   new_points_ = 0;
   fitted_centre_ = false;
+  for (double& x : sn_) x = 0.0;
+  for (double& x : sb_) x = 0.0;
+  sum_n_ = 0;
+  o_ = V3{};
+  rho_ = 0.0f;
+}
+
+void MagCalibrator::accumulate(const float* m) {
+  if (!(rho_ > 0.0f)) return;
+  const double x = static_cast<double>(m[0] - o_[0]) / static_cast<double>(rho_),
+               y = static_cast<double>(m[1] - o_[1]) / static_cast<double>(rho_),
+               z = static_cast<double>(m[2] - o_[2]) / static_cast<double>(rho_);
+  const double r2 = x * x + y * y + z * z;
+  if (r2 < 0.75 * 0.75 || r2 > 1.25 * 1.25) return;  // gross disturbance or a glitch
+  const double phi[9] = {x * x, y * y, z * z, 2 * x * y, 2 * x * z, 2 * y * z, 2 * x, 2 * y, 2 * z};
+  int k = 0;
+  for (int i = 0; i < 9; ++i) {
+    sb_[i] += phi[i];
+    for (int j = i; j < 9; ++j) sn_[k++] += phi[i] * phi[j];
+  }
+  ++sum_n_;
 }
 
 void MagCalibrator::place(const Point& p) {
@@ -199,7 +221,15 @@ void MagCalibrator::add(const V3& m, const V3* acc) {
     hi_[i] = m[i] > hi_[i] ? m[i] : hi_[i];
   }
   if (!fitted_centre_) {
-    for (int i = 0; i < 3; ++i) centre_[i] = 0.5f * (lo_[i] + hi_[i]);
+    // Until a sphere fit is trusted, the centre is the min/max midpoint; and no point is
+    // stored before the samples span a real part of the sphere (a board lying still gives a
+    // box of noise whose midpoint says nothing about the centre).
+    float span2 = 0.0f;
+    for (int i = 0; i < 3; ++i) {
+      centre_[i] = 0.5f * (lo_[i] + hi_[i]);
+      span2 += (hi_[i] - lo_[i]) * (hi_[i] - lo_[i]);
+    }
+    if (span2 < kMinSpan_uT * kMinSpan_uT) return;
   }
   Point p{};
   for (int i = 0; i < 3; ++i) p.m[i] = m[i];
@@ -212,6 +242,7 @@ void MagCalibrator::add(const V3& m, const V3* acc) {
     }
   }
   place(p);
+  accumulate(p.m);
   if (new_points_ >= 16) {
     new_points_ = 0;
     recentre();
@@ -239,9 +270,27 @@ void MagCalibrator::recentre() {
   double sol[4];
   if (!detail::cholesky_solve<4>(a, b, sol)) return;
   const double r2 = sol[3] + sol[0] * sol[0] + sol[1] * sol[1] + sol[2] * sol[2];
-  if (!(r2 > 1.0)) return;
+  // Trust the sphere only with a plausible radius and its centre inside the box of samples
+  // seen (points from a small patch of the sphere can put the centre anywhere).
+  if (!(r2 > 0.25 * static_cast<double>(s_.min_field_uT * s_.min_field_uT))) return;
+  for (int i = 0; i < 3; ++i) {
+    const double ci = static_cast<double>(centre_[i]) + sol[i];
+    if (ci < static_cast<double>(lo_[i]) || ci > static_cast<double>(hi_[i])) return;
+  }
   for (int i = 0; i < 3; ++i) centre_[i] += static_cast<float>(sol[i]);
   fitted_centre_ = true;
+  // The sums' origin: set at the first trusted centre; moved (and the sums restarted) only
+  // when the centre has moved by more than 10 % of the radius.
+  const float radius = static_cast<float>(std::sqrt(r2));
+  float moved2 = 0.0f;
+  for (int i = 0; i < 3; ++i) moved2 += (centre_[i] - o_[i]) * (centre_[i] - o_[i]);
+  if (!(rho_ > 0.0f) || moved2 > 0.01f * rho_ * rho_) {
+    o_ = centre_;
+    rho_ = radius;
+    for (double& x : sn_) x = 0.0;
+    for (double& x : sb_) x = 0.0;
+    sum_n_ = 0;
+  }
   // Re-bin the points about the new centre (cycle following: each slot settles once, a
   // collision keeps the more central point).
   BinSet settled;
@@ -272,6 +321,78 @@ void MagCalibrator::recentre() {
     }
   }
 }
+
+namespace {
+
+// An ellipsoid in the original units: |S (m − h)| = B, det S = 1.
+struct Quad {
+  double h[3] = {0, 0, 0}, S[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}, B = 0.0;
+  float condition = 0.0f, axis_ratio = 0.0f;
+};
+
+// Solves the normal equations N p = rhs of x = (m − c)/ρ (full symmetric N).
+MagRefusal solve(const double (&N)[9][9], const double (&rhs)[9], const double (&c)[3], double rho,
+                 float max_condition, Quad& q) {
+  {
+    double t[9][9], w[9], v[9][9];
+    for (int i = 0; i < 9; ++i)
+      for (int j = 0; j < 9; ++j) t[i][j] = N[i][j];
+    detail::jacobi_eigen<9>(t, w, v);
+    double lo = w[0], hi = w[0];
+    for (double x : w) {
+      lo = x < lo ? x : lo;
+      hi = x > hi ? x : hi;
+    }
+    q.condition = lo > 0.0 ? static_cast<float>(hi / lo) : 3.4e38f;
+  }
+  double p[9];
+  if (!(q.condition <= max_condition) || !detail::cholesky_solve<9>(N, rhs, p)) return MagRefusal::IllConditioned;
+  const double M[3][3] = {{p[0], p[3], p[4]}, {p[3], p[1], p[5]}, {p[4], p[5], p[2]}};
+  const double v[3] = {p[6], p[7], p[8]};
+  double Mc[3][3], lam[3], R[3][3];
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) Mc[i][j] = M[i][j];
+  detail::jacobi_eigen<3>(Mc, lam, R);
+  if (!(lam[0] > 0.0 && lam[1] > 0.0 && lam[2] > 0.0)) return MagRefusal::NotEllipsoid;
+  double hc[3] = {};  // centre h' = −M⁻¹ v
+  for (int k = 0; k < 3; ++k) {
+    const double proj = (R[0][k] * v[0] + R[1][k] * v[1] + R[2][k] * v[2]) / lam[k];
+    for (int i = 0; i < 3; ++i) hc[i] -= R[i][k] * proj;
+  }
+  double g = 1.0;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) g += hc[i] * M[i][j] * hc[j];
+  if (!(g > 0.0)) return MagRefusal::NotEllipsoid;
+  double la[3], lmin = 1e300, lmax = 0.0, det = 1.0;  // A = M/g = S²/B², det S = 1
+  for (int k = 0; k < 3; ++k) {
+    la[k] = lam[k] / g;
+    lmin = la[k] < lmin ? la[k] : lmin;
+    lmax = la[k] > lmax ? la[k] : lmax;
+    det *= la[k];
+  }
+  q.axis_ratio = static_cast<float>(std::sqrt(lmax / lmin));
+  const double Bs = std::pow(det, -1.0 / 6.0);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      double s = 0.0;
+      for (int k = 0; k < 3; ++k) s += R[i][k] * std::sqrt(la[k]) * R[j][k];
+      q.S[i][j] = Bs * s;
+    }
+  for (int i = 0; i < 3; ++i) q.h[i] = c[i] + rho * hc[i];
+  q.B = Bs * rho;
+  return MagRefusal::None;
+}
+
+float residual(const Quad& q, const float* m) {
+  double t[3];
+  for (int i = 0; i < 3; ++i) {
+    t[i] = 0.0;
+    for (int j = 0; j < 3; ++j) t[i] += q.S[i][j] * (static_cast<double>(m[j]) - q.h[j]);
+  }
+  return static_cast<float>(std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]) - q.B);
+}
+
+}  // namespace
 
 MagResult MagCalibrator::fit() const {
   MagResult r;
@@ -306,8 +427,9 @@ MagResult MagCalibrator::fit() const {
     r.spread_before = mean > 0.0 ? static_cast<float>(std::sqrt(var > 0.0 ? var : 0.0) / mean) : 0.0f;
   }
 
-  // Centred, scaled coordinates: x = (m − c)/ρ.
-  double c[3] = {static_cast<double>(centre_[0]), static_cast<double>(centre_[1]), static_cast<double>(centre_[2])};
+  // Binned fit in centred, scaled coordinates x = (m − c)/ρ, with one outlier pass.
+  const double c[3] = {static_cast<double>(centre_[0]), static_cast<double>(centre_[1]),
+                       static_cast<double>(centre_[2])};
   double rho2 = 0.0;
   for (int k = 0; k < n; ++k)
     for (int i = 0; i < 3; ++i) {
@@ -319,10 +441,9 @@ MagResult MagCalibrator::fit() const {
     refuse(MagRefusal::IllConditioned);
     return r;
   }
-
   bool inlier[kN];
   for (int k = 0; k < n; ++k) inlier[k] = true;
-  double h[3] = {}, S[3][3] = {}, B = 0.0;
+  Quad q;
   float e[kN];
   int used = n;
   for (int pass = 0; pass < 2; ++pass) {
@@ -340,82 +461,22 @@ MagResult MagCalibrator::fit() const {
     }
     for (int i = 0; i < 9; ++i)
       for (int j = 0; j < i; ++j) N[i][j] = N[j][i];
-    {
-      double t[9][9], w[9], v[9][9];
-      for (int i = 0; i < 9; ++i)
-        for (int j = 0; j < 9; ++j) t[i][j] = N[i][j];
-      detail::jacobi_eigen<9>(t, w, v);
-      double lo = w[0], hi = w[0];
-      for (double x : w) {
-        lo = x < lo ? x : lo;
-        hi = x > hi ? x : hi;
-      }
-      r.condition = lo > 0.0 ? static_cast<float>(hi / lo) : 3.4e38f;
-    }
-    double p[9];
-    if (!(r.condition <= s_.max_condition) || !detail::cholesky_solve<9>(N, rhs, p)) {
-      refuse(MagRefusal::IllConditioned);
+    const MagRefusal why = solve(N, rhs, c, rho, s_.max_condition, q);
+    r.condition = q.condition;
+    if (why != MagRefusal::None) {
+      refuse(why);
       return r;
     }
-    double M[3][3] = {{p[0], p[3], p[4]}, {p[3], p[1], p[5]}, {p[4], p[5], p[2]}};
-    const double v[3] = {p[6], p[7], p[8]};
-    double Mc[3][3], lam[3], R[3][3];
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) Mc[i][j] = M[i][j];
-    detail::jacobi_eigen<3>(Mc, lam, R);
-    if (!(lam[0] > 0.0 && lam[1] > 0.0 && lam[2] > 0.0)) {
-      refuse(MagRefusal::NotEllipsoid);
-      return r;
-    }
-    // centre h' = −M⁻¹ v (through the eigen-decomposition)
-    double hc[3] = {};
-    for (int k = 0; k < 3; ++k) {
-      const double proj = (R[0][k] * v[0] + R[1][k] * v[1] + R[2][k] * v[2]) / lam[k];
-      for (int i = 0; i < 3; ++i) hc[i] -= R[i][k] * proj;
-    }
-    double g = 1.0;
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) g += hc[i] * M[i][j] * hc[j];
-    if (!(g > 0.0)) {
-      refuse(MagRefusal::NotEllipsoid);
-      return r;
-    }
-    // A = M/g = S²/B² with det S = 1.
-    double la[3], lmin = 1e300, lmax = 0.0, det = 1.0;
-    for (int k = 0; k < 3; ++k) {
-      la[k] = lam[k] / g;
-      lmin = la[k] < lmin ? la[k] : lmin;
-      lmax = la[k] > lmax ? la[k] : lmax;
-      det *= la[k];
-    }
-    r.axis_ratio = static_cast<float>(std::sqrt(lmax / lmin));
-    const double Bs = std::pow(det, -1.0 / 6.0);
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) {
-        double s = 0.0;
-        for (int k = 0; k < 3; ++k) s += R[i][k] * std::sqrt(la[k]) * R[j][k];
-        S[i][j] = Bs * s;
-      }
-    for (int i = 0; i < 3; ++i) h[i] = c[i] + rho * hc[i];
-    B = Bs * rho;
-
-    // Residuals and robust outlier rejection (one refit at most).
     float abs_e[kN];
     int na = 0;
     for (int k = 0; k < n; ++k) {
-      const float* m = pts_[idx[k]].m;
-      double q[3];
-      for (int i = 0; i < 3; ++i) {
-        q[i] = 0.0;
-        for (int j = 0; j < 3; ++j) q[i] += S[i][j] * (static_cast<double>(m[j]) - h[j]);
-      }
-      e[k] = static_cast<float>(std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]) - B);
+      e[k] = residual(q, pts_[idx[k]].m);
       if (inlier[k]) abs_e[na++] = std::fabs(e[k]);
     }
     if (pass == 1) break;
     const float sigma = 1.4826f * detail::median<kN>(abs_e, na);
     float lim = s_.outlier_sigmas * sigma;
-    const float floor = 0.005f * static_cast<float>(B);
+    const float floor = 0.005f * static_cast<float>(q.B);
     lim = lim > floor ? lim : floor;
     int drop = 0;
     for (int k = 0; k < n; ++k)
@@ -424,13 +485,43 @@ MagResult MagCalibrator::fit() const {
     for (int k = 0; k < n; ++k) inlier[k] = std::fabs(e[k]) <= lim;
     used = n - drop;
   }
+
+  // The whole-stream sums, when they agree with the binned inliers.
+  r.sum_samples = sum_n_;
+  if (sum_n_ >= static_cast<std::uint32_t>(10 * s_.min_points)) {
+    double N[9][9], rhs[9];
+    int k = 0;
+    for (int i = 0; i < 9; ++i) {
+      rhs[i] = sb_[i];
+      for (int j = i; j < 9; ++j) N[i][j] = N[j][i] = sn_[k++];
+    }
+    const double oc[3] = {static_cast<double>(o_[0]), static_cast<double>(o_[1]), static_cast<double>(o_[2])};
+    Quad qs;
+    if (solve(N, rhs, oc, static_cast<double>(rho_), s_.max_condition, qs) == MagRefusal::None) {
+      double sb = 0.0, ss = 0.0;
+      for (int j = 0; j < n; ++j) {
+        if (!inlier[j]) continue;
+        const double eb = static_cast<double>(e[j]), es = static_cast<double>(residual(qs, pts_[idx[j]].m));
+        sb += eb * eb;
+        ss += es * es;
+      }
+      const double rb = std::sqrt(sb / used), rs = std::sqrt(ss / used);
+      if (rs <= 1.5 * rb + 0.2) {
+        q = qs;
+        r.from_sums = true;
+        for (int j = 0; j < n; ++j) e[j] = residual(q, pts_[idx[j]].m);
+      }
+    }
+  }
+
   r.points = static_cast<std::uint16_t>(used);
   r.outliers = static_cast<std::uint16_t>(n - used);
+  r.axis_ratio = q.axis_ratio;
   for (int i = 0; i < 3; ++i) {
-    r.hard_iron_uT[i] = static_cast<float>(h[i]);
-    for (int j = 0; j < 3; ++j) r.soft_iron[3 * i + j] = static_cast<float>(S[i][j]);
+    r.hard_iron_uT[i] = static_cast<float>(q.h[i]);
+    for (int j = 0; j < 3; ++j) r.soft_iron[3 * i + j] = static_cast<float>(q.S[i][j]);
   }
-  r.field_uT = static_cast<float>(B);
+  r.field_uT = static_cast<float>(q.B);
 
   // After: calibrated norms, coverage in the calibrated frame, dip.
   BinSet cov;
@@ -440,21 +531,21 @@ MagResult MagCalibrator::fit() const {
   for (int k = 0; k < n; ++k) {
     if (!inlier[k]) continue;
     const Point& pt = pts_[idx[k]];
-    V3 q;
+    V3 qv;
     for (int i = 0; i < 3; ++i) {
       double t = 0.0;
-      for (int j = 0; j < 3; ++j) t += S[i][j] * (static_cast<double>(pt.m[j]) - h[j]);
-      q[i] = static_cast<float>(t);
+      for (int j = 0; j < 3; ++j) t += q.S[i][j] * (static_cast<double>(pt.m[j]) - q.h[j]);
+      qv[i] = static_cast<float>(t);
     }
-    const float qn = norm3(q.v);
-    cov.set(SphereBins::bin(q));
+    const float qn = norm3(qv.v);
+    cov.set(SphereBins::bin(qv));
     s1 += static_cast<double>(qn);
     s2 += static_cast<double>(qn) * static_cast<double>(qn);
     se += static_cast<double>(e[k]) * static_cast<double>(e[k]);
     if (pt.has_acc != 0 && qn > 0.0f) {
       const float a[3] = {pt.a[0] / 16384.0f, pt.a[1] / 16384.0f, pt.a[2] / 16384.0f};
       const float an = norm3(a);
-      float sd = -(q[0] * a[0] + q[1] * a[1] + q[2] * a[2]) / (qn * an);
+      float sd = -(qv[0] * a[0] + qv[1] * a[1] + qv[2] * a[2]) / (qn * an);
       sd = sd > 1.0f ? 1.0f : (sd < -1.0f ? -1.0f : sd);
       dips[nd++] = std::asin(sd) * kRadToDeg;
     }

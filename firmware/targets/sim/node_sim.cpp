@@ -6,7 +6,7 @@
 // TCP receiver, paced to the recording's time if asked.
 //
 //   node-sim --recording FILE [--chips lsm6dsox+lis3mdl|icm20948] [--fault SPEC]...
-//            [--calibration BLOB] [--no-self-test] [--out OUT.csv]
+//            [--calibration BLOB] [--chip-error KEY=VALUES]... [--no-self-test] [--out OUT.csv]
 //            [--format binary|text] [--node-id N] [--raw] [--bias]
 //            [--serial PATH [--baud N] | --tcp HOST:PORT] [--speed X] [--write-timeout MS]
 // SPEC syntax: sim/bus/include/sim/fault.hpp (e.g. lis3mdl:nack@reg=0x28,from=2.0s,count=10).
@@ -32,7 +32,8 @@ bool parse_ul(const std::string& s, unsigned long max, unsigned long& v) {
 int usage() {
   std::fprintf(stderr,
                "usage: node-sim --recording FILE [--chips lsm6dsox+lis3mdl|icm20948]\n"
-               "                [--fault SPEC]... [--calibration BLOB] [--no-self-test] [--out OUT.csv]\n"
+               "                [--fault SPEC]... [--calibration BLOB] [--chip-error KEY=VALUES]...\n"
+               "                [--no-self-test] [--out OUT.csv]\n"
                "                [--format binary|text] [--node-id N] [--raw] [--bias]\n"
                "                [--serial PATH [--baud N] | --tcp HOST:PORT] [--speed X] [--write-timeout MS]\n"
                "  --out        t,qw,qx,qy,qz of every sample sent once the filter is initialised\n"
@@ -48,7 +49,8 @@ int usage() {
                "    KIND   nack|timeout|buserror|stuck|wrongid|reset|nodrdy\n"
                "    keys   reg=0xNN  from=TIME  to=TIME | for=TIME  count=N  value=0xNN\n"
                "    TIME   seconds into the recording, suffix s|ms|us; no from/to: from power-up\n"
-               "  e.g. --fault lis3mdl:nack@reg=0x28,from=2.0s,count=10 --fault lsm6dsox:reset@from=5s\n");
+               "  e.g. --fault lis3mdl:nack@reg=0x28,from=2.0s,count=10 --fault lsm6dsox:reset@from=5s\n"
+               "%s", sim::kChipErrorHelp);
   return 2;
 }
 
@@ -59,6 +61,8 @@ int main(int argc, char** argv) {
   unsigned long baud = 115200, write_timeout_ms = 5000;
   double speed = 0.0;
   std::vector<sim::FaultSpec> faults;
+  sim::ChipErrors chip_errors;
+  bool have_chip_errors = false;
   app::NodeConfig config;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -94,6 +98,15 @@ int main(int argc, char** argv) {
       speed = std::strtod(v.c_str(), &end);
       if (end == v.c_str() || *end != '\0' || !(speed >= 0.0)) return usage();
     }
+    else if (a == "--chip-error") {
+      if (!value(v)) return usage();
+      std::string err;
+      if (!sim::parse_chip_error(v, chip_errors, err)) {
+        std::fprintf(stderr, "node-sim: --chip-error %s: %s\n", v.c_str(), err.c_str());
+        return 2;
+      }
+      have_chip_errors = true;
+    }
     else if (a == "--fault") {
       if (!value(v)) return usage();
       sim::FaultSpec f;
@@ -128,6 +141,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   sim::Rig rig(chips);
+  if (have_chip_errors) rig.set_chip_errors(chip_errors);
   if (!cal_path.empty() && !rig.storage.load_file(cal_path)) {
     std::fprintf(stderr, "node-sim: cannot read calibration '%s'\n", cal_path.c_str());
     return 1;

@@ -50,6 +50,18 @@ Rig::Rig(const std::string& chips) : chips_(chips) {
   }
 }
 
+void Rig::set_chip_errors(const ChipErrors& e) {
+  if (raw_imu_ == nullptr) {
+    raw_imu_ = imu_model;
+    raw_mag_ = mag_model;
+  }
+  errors_ = e;
+  errored_imu_ = std::make_unique<ErroredImu>(*raw_imu_, errors_);
+  errored_mag_ = std::make_unique<ErroredMag>(*raw_mag_, errors_);
+  imu_model = errored_imu_.get();
+  mag_model = errored_mag_.get();
+}
+
 Rig::~Rig() {
   // Drivers before models (they hold references to the bus only; order is for clarity).
   imu.reset();

@@ -13,6 +13,7 @@
 #include "marg_host/recording.hpp"
 #include "proto/decoder.hpp"
 #include "sim/bus.hpp"
+#include "sim/chip_errors.hpp"
 #include "sim/chip_model.hpp"
 #include "sim/clock.hpp"
 #include "sim/fault.hpp"
@@ -41,12 +42,22 @@ class Rig {
   ImuModel* imu_model = nullptr;
   MagModel* mag_model = nullptr;
 
+  /// Puts errors (hard/soft iron, offsets, scales, mounting) between the motion and the chip
+  /// models: imu_model / mag_model then point at the wrappers. May be called again.
+  void set_chip_errors(const ChipErrors& e);
+  [[nodiscard]] const ChipErrors& chip_errors() const { return errors_; }
+
   /// The model for a fault spec's device name, or nullptr.
   [[nodiscard]] RegisterModel* model(const std::string& device);
   [[nodiscard]] const std::string& chips() const { return chips_; }
 
  private:
   std::string chips_;
+  ChipErrors errors_;
+  ImuModel* raw_imu_ = nullptr;
+  MagModel* raw_mag_ = nullptr;
+  std::unique_ptr<ErroredImu> errored_imu_;
+  std::unique_ptr<ErroredMag> errored_mag_;
   std::vector<std::unique_ptr<RegisterModel>> models_;
   std::vector<std::string> names_;
 };

@@ -31,6 +31,9 @@ bool generate(const ScenarioSpec& spec, std::uint64_t seed, Generated& out, std:
     if (spec.gyro_bias) suite.gyro.bias = *spec.gyro_bias;
     if (spec.hard_iron) suite.mag.hard_iron = *spec.hard_iron;
     if (spec.soft_iron) suite.mag.soft_iron = *spec.soft_iron;
+    if (spec.acc_bias) suite.acc.bias = *spec.acc_bias;
+    if (spec.acc_scale)
+      for (int i = 0; i < 3; ++i) suite.acc.scale_misalignment(i, i) = (*spec.acc_scale)[i];
   }
   if (!(suite.gyro.odr_hz > 0.0) || !(suite.mag.odr_hz > 0.0))
     return fail(error, "sensor ODRs must be > 0");

@@ -181,6 +181,13 @@ bool statement(Parser& p, const std::string& raw_line, ScenarioSpec& s) {
   } else if (k == "hard_iron") {
     if (!p.count(3, 3) || !p.vec(1, v)) return false;
     s.hard_iron = v;
+  } else if (k == "acc_bias") {
+    if (!p.count(3, 3) || !p.vec(1, v)) return false;
+    s.acc_bias = v;
+  } else if (k == "acc_scale") {
+    if (!p.count(3, 3) || !p.vec(1, v)) return false;
+    if (!(v.minCoeff() > 0.5 && v.maxCoeff() < 2.0)) return p.fail("acc_scale: each in (0.5, 2)");
+    s.acc_scale = v;
   } else if (k == "soft_iron") {
     if (!p.count(9, 9)) return false;
     Mat3d m;
@@ -223,7 +230,8 @@ const char* const kSpecHelp =
     "                        sideways and rocked, taken away at T_OFF (defaults 0.05 0.8 29 1)\n"
     "  steel X Y Z RADIUS [MU_R [REMX REMY REMZ]]  fixed steel, sphere magnetised by the earth field\n"
     "Overrides of the preset's draws:\n"
-    "  gyro_bias X Y Z (deg/s) | hard_iron X Y Z (uT) | soft_iron M11 M12 ... M33\n";
+    "  gyro_bias X Y Z (deg/s) | hard_iron X Y Z (uT) | soft_iron M11 M12 ... M33\n"
+    "  acc_bias X Y Z (m/s^2) | acc_scale SX SY SZ (1 = exact)\n";
 
 bool parse_scenario_spec(const std::string& text, ScenarioSpec& out, std::string* error) {
   Parser p;
@@ -310,6 +318,39 @@ const std::vector<NamedScenario>& named_scenarios() {
        "hold 3\n"
        "lever 0 0 -0.6\n"
        "oscillate 3 27 1.8  0 0 1.5\n"},
+      {"calibration",
+       "Calibration motion: still 4 s, six faces held 3 s each, then a 48 s tumble through every direction",
+       "description The guided calibration: gyro still period, six faces (accelerometer), full-sphere tumble (magnetometer)\n"
+       "start 0 0 0\n"
+       "hold 4                 # still: gyro bias\n"
+       "hold 3\n"
+       "turn 2 x 90\n"
+       "hold 3\n"
+       "turn 2 x 90\n"
+       "hold 3\n"
+       "turn 2 x 90\n"
+       "hold 3\n"
+       "turn 2 x 90\n"
+       "turn 2 y 90\n"
+       "hold 3\n"
+       "turn 3 y 180\n"
+       "hold 3\n"
+       "turn 2 y 90\n"
+       "# tumble: full turns about x, stepping the x axis 30 deg about y each time, then the same\n"
+       "# about z stepping about x: the field sweeps cones at every angle (the sphere of directions)\n"
+       "turn 3 x 360\n" "turn 1 y 30\n"
+       "turn 3 x 360\n" "turn 1 y 30\n"
+       "turn 3 x 360\n" "turn 1 y 30\n"
+       "turn 3 x 360\n" "turn 1 y 30\n"
+       "turn 3 x 360\n" "turn 1 y 30\n"
+       "turn 3 x 360\n" "turn 1 y 30\n"
+       "turn 3 z 360\n" "turn 1 x 30\n"
+       "turn 3 z 360\n" "turn 1 x 30\n"
+       "turn 3 z 360\n" "turn 1 x 30\n"
+       "turn 3 z 360\n" "turn 1 x 30\n"
+       "turn 3 z 360\n" "turn 1 x 30\n"
+       "turn 3 z 360\n" "turn 1 x 30\n"
+       "hold 2\n"},
       {"walk-steel",
        "Walking at 1.2 m/s with a swinging arm past a steel cabinet 0.45 m beside the path",
        "description Gait past fixed steel (an induced dipole): field magnitude and direction change for ~2 s\n"

@@ -11,6 +11,7 @@
 #include <system_error>
 #include <thread>
 
+#include "marg_calibrate/calfile.hpp"
 #include "marg_eval/estimate.hpp"
 #include "marg_eval/evaluate.hpp"
 #include "marg_eval/filters.hpp"
@@ -41,6 +42,8 @@ constexpr const char* kUsage =
     "  --csv                   rows trial,filter,total_deg,heading_deg,inclination_deg,\n"
     "                          roll_deg,pitch_deg,yaw_deg (and a 'mean' row per filter)\n"
     "  --set [FILTER:]KEY=VALUE  change a setting of every selected filter, or of FILTER only\n"
+    "  --calibration CAL.json    apply a calibration (marg-calibrate's file) to every recording\n"
+    "                          before the filters run: m = S (m_raw - h), a = diag(k) (a_raw - o), w = w_raw - b\n"
     "  --plot DIR              one PNG per trial in DIR (roll/pitch/yaw vs truth, total error);\n"
     "                          needs gnuplot (Debian: gnuplot-nox)\n"
     "  --write-estimates DIR   write each filter's output as DIR/<trial>.<filter>.csv\n"
@@ -62,6 +65,7 @@ struct Options {
   std::string plot_dir, estimate_out_dir;
   std::string estimate, recording, estimate_frame = "nwu";
   std::string markdown, references;
+  std::string calibration;
 };
 
 bool parse(const std::vector<std::string>& args, Options& o, std::string& error) {
@@ -129,6 +133,8 @@ bool parse(const std::vector<std::string>& args, Options& o, std::string& error)
         error = "--estimate-frame expects nwu or enu, got '" + o.estimate_frame + "'";
         return false;
       }
+    } else if (a == "--calibration") {
+      if (!value(o.calibration)) return false;
     } else if (a == "--markdown") {
       if (!value(o.markdown)) return false;
     } else if (a == "--references") {
@@ -266,6 +272,14 @@ int batch_mode(const Options& o, std::vector<std::unique_ptr<FilterConfig>>& fil
                std::ostream& out, std::ostream& err, bool err_is_terminal) {
   std::string error;
   BatchOptions b;
+  if (!o.calibration.empty()) {
+    marg_calibrate::CalFile cal;
+    if (!marg_calibrate::read_calfile(o.calibration, cal, error)) {
+      err << "marg-eval: " << error << "\n";
+      return 1;
+    }
+    b.transform = [cal](marg_host::Recording& rec) { cal.apply(rec); };
+  }
   std::vector<std::string> notes;
   const bool expanded = expand_inputs(o.inputs, b.files, notes, error);
   for (const auto& n : notes) err << "marg-eval: " << n << "\n";

@@ -59,13 +59,14 @@ bool prepare_trial(marg_host::Recording rec, Trial& out, std::string& error) {
   return true;
 }
 
-bool load_trial(const std::string& path, Trial& out, std::string& error) {
+bool load_trial(const std::string& path, Trial& out, std::string& error, const RecordingTransform& transform) {
   marg_host::Recording rec;
   marg_host::ReadError err;
   if (!marg_host::load_recording(path, rec, err)) {
     error = err.str();
     return false;
   }
+  if (transform) transform(rec);
   return prepare_trial(std::move(rec), out, error);
 }
 
@@ -266,7 +267,7 @@ bool run_batch(const BatchOptions& opt, BatchResult& out, std::string& error) {
       if (i >= n) return;
       Trial trial;
       std::string err;
-      bool ok = load_trial(opt.files[i], trial, err);
+      bool ok = load_trial(opt.files[i], trial, err, opt.transform);
       if (ok) {
         out.trials[i] = trial.rec.name;
         TrialTrace trace;

@@ -12,6 +12,12 @@
 // fit() solves the 9-parameter algebraic ellipsoid (double precision, normal equations of
 // centred, scaled points), rejects outlying points (residual beyond 4 robust sigmas) and
 // refits once, then recomputes coverage in the calibrated frame and checks the result.
+// Beside the bins, the calibrator sums the same normal equations over every sample (about a
+// centre frozen at the first trusted sphere fit, samples whose radius is off by more than 25 %
+// left out): 54 doubles. The algebraic fit is exactly affine-equivariant, so the sums give a
+// calibration as precise as the whole stream; fit() uses them when their ellipsoid agrees
+// with the binned points (RMS residual on the inlier points at most 1.5× the bins' own + 0.2 µT),
+// else the binned fit (a disturbance in the stream cannot be taken out of the sums).
 #pragma once
 
 #include <cstdint>
@@ -67,6 +73,10 @@ struct MagResult {
   float axis_ratio = 0.0f;
   std::uint16_t points = 0;     ///< points used in the final fit
   std::uint16_t outliers = 0;   ///< points dropped as outliers
+  /// Whether the parameters come from the whole-stream sums (precise; checked against the
+  /// binned points) or from the binned points alone (when the sums disagree with them).
+  bool from_sums = false;
+  std::uint32_t sum_samples = 0; ///< samples in the sums
 
   [[nodiscard]] bool ok() const { return refusal == MagRefusal::None; }
 };
@@ -108,6 +118,7 @@ class MagCalibrator {
 
  private:
   void recentre();
+  void accumulate(const float* m);
   void place(const Point& p);
 
   MagSettings s_;
@@ -119,6 +130,11 @@ class MagCalibrator {
   std::uint32_t ignored_ = 0;
   std::uint16_t new_points_ = 0;
   bool fitted_centre_ = false;
+  // whole-stream normal equations about origin o_ (scaled by rho_), upper triangle
+  double sn_[45] = {}, sb_[9] = {};
+  std::uint32_t sum_n_ = 0;
+  V3 o_;
+  float rho_ = 0.0f;
 };
 
 }  // namespace calib

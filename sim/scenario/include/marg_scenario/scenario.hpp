@@ -41,6 +41,8 @@ struct ScenarioSpec {
   std::optional<Vec3d> gyro_bias;
   std::optional<Vec3d> hard_iron;
   std::optional<Mat3d> soft_iron;
+  std::optional<Vec3d> acc_bias;   ///< m/s²
+  std::optional<Vec3d> acc_scale;  ///< diagonal of T (1 = no scale error)
   /// When set, used exactly as given (rates included) instead of the preset: for tests.
   std::optional<SensorSuite> sensors;
 };

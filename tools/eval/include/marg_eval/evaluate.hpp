@@ -26,7 +26,10 @@ struct Trial {
 
 /// Loads `path`. A recording without truth, or with no sample that counts, is an error
 /// (there is nothing to score against).
-[[nodiscard]] bool load_trial(const std::string& path, Trial& out, std::string& error);
+/// transform (may be empty) changes the rows before the trial is prepared (--calibration).
+using RecordingTransform = std::function<void(marg_host::Recording&)>;
+[[nodiscard]] bool load_trial(const std::string& path, Trial& out, std::string& error,
+                              const RecordingTransform& transform = {});
 
 /// Prepares an already loaded recording (tests build recordings in memory).
 [[nodiscard]] bool prepare_trial(marg_host::Recording rec, Trial& out, std::string& error);
@@ -91,6 +94,7 @@ struct BatchOptions {
   unsigned jobs = 0;          ///< 0 = the hardware's concurrency
   std::string plot_dir;       ///< empty = no plots
   std::string estimate_dir;   ///< empty = do not write estimate files
+  RecordingTransform transform;  ///< applied to each recording after loading (may be empty)
   /// Called (under a lock) after each trial, with the number done, the total and its name.
   std::function<void(std::size_t, std::size_t, const std::string&)> on_trial_done;
 };
