@@ -4,7 +4,7 @@
 find_package(nlohmann_json 3.10 REQUIRED)
 add_library(marg_calibrate_lib STATIC src/calibrate.cpp src/calfile.cpp)
 target_include_directories(marg_calibrate_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(marg_calibrate_lib PUBLIC marg_calib marg_host PRIVATE nlohmann_json::nlohmann_json marg_warnings)
+target_link_libraries(marg_calibrate_lib PUBLIC marg_calib marg_formats PRIVATE nlohmann_json::nlohmann_json marg_warnings)
 
 add_executable(marg-calibrate main.cpp)
 target_link_libraries(marg-calibrate PRIVATE marg_calibrate_lib marg_warnings)
