@@ -33,7 +33,9 @@ int usage() {
   std::fprintf(stderr,
                "usage: node-sim --recording FILE [--chips lsm6dsox+lis3mdl|icm20948]\n"
                "                [--fault SPEC]... [--calibration BLOB] [--chip-error KEY=VALUES]...\n"
-               "                [--no-self-test] [--out OUT.csv]\n"
+               "                [--storage FILE] [--no-self-test] [--out OUT.csv]\n"
+               "  --storage    the node's persistent store (calibration A/B slots) in FILE: loaded at\n"
+               "               start (absent: blank), rewritten whole (tmp + rename) after every write\n"
                "                [--format binary|text] [--node-id N] [--raw] [--bias]\n"
                "                [--serial PATH [--baud N] | --tcp HOST:PORT] [--speed X] [--write-timeout MS]\n"
                "  --out        t,qw,qx,qy,qz of every sample sent once the filter is initialised\n"
@@ -57,7 +59,7 @@ int usage() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string recording, out_path, chips = "lsm6dsox+lis3mdl", cal_path, serial_path, tcp_addr;
+  std::string recording, out_path, chips = "lsm6dsox+lis3mdl", cal_path, serial_path, tcp_addr, storage_path;
   unsigned long baud = 115200, write_timeout_ms = 5000;
   double speed = 0.0;
   std::vector<sim::FaultSpec> faults;
@@ -77,6 +79,7 @@ int main(int argc, char** argv) {
     else if (a == "--out") { if (!value(out_path)) return usage(); }
     else if (a == "--chips") { if (!value(chips)) return usage(); }
     else if (a == "--calibration") { if (!value(cal_path)) return usage(); }
+    else if (a == "--storage") { if (!value(storage_path)) return usage(); }
     else if (a == "--no-self-test") { config.self_test = false; }
     else if (a == "--format") {
       if (!value(v)) return usage();
@@ -142,6 +145,10 @@ int main(int argc, char** argv) {
   }
   sim::Rig rig(chips);
   if (have_chip_errors) rig.set_chip_errors(chip_errors);
+  if (!storage_path.empty() && !rig.storage.attach_file(storage_path)) {
+    std::fprintf(stderr, "node-sim: cannot read storage '%s'\n", storage_path.c_str());
+    return 1;
+  }
   if (!cal_path.empty() && !rig.storage.load_file(cal_path)) {
     std::fprintf(stderr, "node-sim: cannot read calibration '%s'\n", cal_path.c_str());
     return 1;

@@ -72,14 +72,18 @@ class ExtiDataReady final : public hal::DataReady {
   volatile std::int64_t last_t_ = 0;
 };
 
-/// hal::Storage in flash sector 1 (0x08004000, 16 KiB; the linker script keeps code out of
-/// it). A write reads the first kCapacity bytes into RAM, patches them, erases the sector
-/// (FLASH_CR SER + SNB = 1 + STRT after the FLASH_KEYR unlock sequence) and programs it back
-/// word by word (PG, PSIZE ×32), then locks the controller again.
+/// hal::Storage in flash sectors 1 and 2 (0x08004000 and 0x08008000, 16 KiB each; the linker
+/// script keeps code out of them): bytes [0, kSlot) live in sector 1, [kSlot, 2·kSlot) in
+/// sector 2 — the A and B slots of calib/ab_store.hpp. A write stays within one slot: it reads
+/// that slot into RAM, patches it, erases that sector only (FLASH_CR SER + SNB + STRT after the
+/// FLASH_KEYR unlock sequence) and programs it back word by word (PG, PSIZE ×32), then locks
+/// the controller again. The other sector is never touched.
 class FlashStorage final : public hal::Storage {
  public:
-  static constexpr std::size_t kCapacity = 1024;
-  static constexpr std::uint32_t kSector = 1;
+  static constexpr std::size_t kSlot = 1024;
+  static constexpr std::size_t kCapacity = 2 * kSlot;
+  static constexpr std::uint32_t kFirstSector = 1;
+  static constexpr std::size_t kSectorBytes = 16 * 1024;
   [[nodiscard]] std::size_t capacity() const override { return kCapacity; }
   hal::Status read(std::size_t offset, hal::Bytes out) override;
   hal::Status write(std::size_t offset, hal::ConstBytes data) override;

@@ -1,4 +1,4 @@
-// USART1 transmitter and the calibration flash sector (see board.hpp; RM0383 19.6, 3.5-3.6).
+// USART1 transmitter and the calibration flash sectors (see board.hpp; RM0383 19.6, 3.5-3.6).
 #include <cstring>
 
 #include "board.hpp"
@@ -37,7 +37,7 @@ hal::Status Usart1Sink::write(hal::ConstBytes data) {
   return hal::Status::Ok;
 }
 
-// --- flash sector 1 --------------------------------------------------------------------
+// --- flash sectors 1-2 -------------------------------------------------------------------
 namespace {
 bool flash_wait() {
   while (rd(flash::kSr) & flash::kSrBsy) {
@@ -53,29 +53,43 @@ void flash_unlock() {
 void flash_lock() { hal::cm::set_bits(flash::kCr, flash::kCrLock); }
 }  // namespace
 
+namespace {
+const std::uint8_t* slot_base(std::size_t slot) {
+  return marg_calib_sector_start + slot * FlashStorage::kSectorBytes;
+}
+}  // namespace
+
 hal::Status FlashStorage::read(std::size_t offset, hal::Bytes out) {
-  if (offset + out.size() > kCapacity) return hal::Status::InvalidArg;
-  std::memcpy(out.data(), marg_calib_sector_start + offset, out.size());
+  if (offset > kCapacity || out.size() > kCapacity - offset) return hal::Status::InvalidArg;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const std::size_t at = offset + i;
+    out[i] = slot_base(at / kSlot)[at % kSlot];
+  }
   return hal::Status::Ok;
 }
 
 hal::Status FlashStorage::write(std::size_t offset, hal::ConstBytes data) {
-  if (offset + data.size() > kCapacity) return hal::Status::InvalidArg;
-  static std::uint32_t image[kCapacity / 4];
-  std::memcpy(image, marg_calib_sector_start, kCapacity);
-  std::memcpy(reinterpret_cast<std::uint8_t*>(image) + offset, data.data(), data.size());
+  if (offset > kCapacity || data.size() > kCapacity - offset) return hal::Status::InvalidArg;
+  const std::size_t slot = offset / kSlot;
+  if (data.size() > 0 && (offset + data.size() - 1) / kSlot != slot) return hal::Status::InvalidArg;  // one slot per write
+  const std::uint8_t* base = slot_base(slot);
+  static std::uint32_t image[kSlot / 4];
+  std::memcpy(image, base, kSlot);
+  std::memcpy(reinterpret_cast<std::uint8_t*>(image) + offset % kSlot, data.data(), data.size());
 
   if (!flash_wait()) wr(flash::kSr, flash::kSrErrors);  // stale error flags: clear (rc_w1)
   flash_unlock();
   wr(flash::kSr, flash::kSrErrors | 1u);
-  // Sector erase: SER + SNB, then STRT; the CPU stalls on flash fetches until BSY clears.
-  wr(flash::kCr, flash::kCrPsizeX32 | flash::kCrSer | (kSector << flash::kCrSnbShift));
+  // Sector erase of this slot's sector only: SER + SNB, then STRT; the CPU stalls on flash
+  // fetches until BSY clears.
+  const std::uint32_t sector = kFirstSector + static_cast<std::uint32_t>(slot);
+  wr(flash::kCr, flash::kCrPsizeX32 | flash::kCrSer | (sector << flash::kCrSnbShift));
   hal::cm::set_bits(flash::kCr, flash::kCrStrt);
   bool ok = flash_wait();
   wr(flash::kCr, flash::kCrPsizeX32 | flash::kCrPg);
-  // The sector is 16 KiB-aligned (linker script): word access is aligned.
-  auto* dst = reinterpret_cast<volatile std::uint32_t*>(reinterpret_cast<std::uintptr_t>(marg_calib_sector_start));
-  for (std::size_t i = 0; ok && i < kCapacity / 4; ++i) {
+  // The sectors are 16 KiB-aligned (linker script): word access is aligned.
+  auto* dst = reinterpret_cast<volatile std::uint32_t*>(reinterpret_cast<std::uintptr_t>(base));
+  for (std::size_t i = 0; ok && i < kSlot / 4; ++i) {
     if (image[i] == 0xFFFFFFFFu) continue;  // erased already
     dst[i] = image[i];
     ok = flash_wait();
@@ -88,7 +102,7 @@ hal::Status FlashStorage::write(std::size_t offset, hal::ConstBytes data) {
   hal::cm::clear_bits(flash::kAcr, 1u << 12);
   hal::cm::set_bits(flash::kAcr, 1u << 10);
   if (!ok) return hal::Status::IoError;
-  return std::memcmp(marg_calib_sector_start, image, kCapacity) == 0 ? hal::Status::Ok : hal::Status::IoError;
+  return std::memcmp(base, image, kSlot) == 0 ? hal::Status::Ok : hal::Status::IoError;
 }
 
 }  // namespace f411

@@ -1,6 +1,7 @@
 // MemStorage and LineSink: see host_io.hpp.
 #include "sim/host_io.hpp"
 
+#include <cstdio>
 #include <fstream>
 #include <iterator>
 
@@ -15,7 +16,23 @@ hal::Status MemStorage::read(std::size_t offset, hal::Bytes out) {
 hal::Status MemStorage::write(std::size_t offset, hal::ConstBytes in) {
   if (offset > data_.size() || in.size() > data_.size() - offset) return hal::Status::InvalidArg;
   for (std::size_t i = 0; i < in.size(); ++i) data_[offset + i] = in[i];
+  if (!file_.empty()) {
+    const std::string tmp = file_ + ".tmp";
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f.write(reinterpret_cast<const char*>(data_.data()), static_cast<std::streamsize>(data_.size()));
+    f.close();
+    if (!f || std::rename(tmp.c_str(), file_.c_str()) != 0) return hal::Status::IoError;
+  }
   return hal::Status::Ok;
+}
+
+bool MemStorage::attach_file(const std::string& path) {
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (probe && !load_file(path)) return false;
+  }
+  file_ = path;
+  return true;
 }
 
 bool MemStorage::load_file(const std::string& path) {

@@ -22,9 +22,13 @@ class MemStorage final : public hal::Storage {
   [[nodiscard]] std::vector<std::uint8_t>& bytes() { return data_; }
   /// Loads a file's bytes into the storage (absent file: stays blank).
   bool load_file(const std::string& path);
+  /// The sim's persistent store: loads the file (absent: blank) and from then on writes the
+  /// whole image back after every write (PATH.tmp then rename, so the file is always whole).
+  bool attach_file(const std::string& path);
 
  private:
   std::vector<std::uint8_t> data_;
+  std::string file_;
 };
 
 class LineSink final : public hal::ByteSink {

@@ -7,7 +7,8 @@
 
 namespace hal::lnx {
 
-/// A small file as persistent storage (absent file: blank, reads 0xFF).
+/// A small file as persistent storage (absent file: blank, reads 0xFF). A write replaces the
+/// whole file atomically: PATH.tmp, fsync, rename over PATH, fsync of the folder.
 class FileStorage final : public Storage {
  public:
   FileStorage(const char* path, std::size_t capacity) : path_(path), capacity_(capacity) {}
