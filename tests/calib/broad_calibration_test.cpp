@@ -35,6 +35,9 @@ double agof_total(const marg_host::Recording& rec) {
 }  // namespace
 
 TEST(BroadCalibration, RecoveredCalibrationScoresWithin015DegOfUndistorted) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "the 16-trial BROAD calibration test runs in the release build (minutes under ASan)";
+#endif
   const std::string dir = MARG_BROAD_DIR;
   if (!std::filesystem::is_directory(dir)) GTEST_SKIP() << "BROAD data not found at " << dir << " (MARG_BROAD_DIR)";
   std::vector<std::string> files;

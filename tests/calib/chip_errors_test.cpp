@@ -5,6 +5,8 @@
 #include <cmath>
 #include <string>
 
+#include <Eigen/Dense>
+
 #include "app/calibration.hpp"
 #include "calib/mounting.hpp"
 #include "sim/chip_errors.hpp"
