@@ -10,6 +10,8 @@ MARG_DEPS=(
   socat chromium libjs-three fonts-dejavu-core
   python3 bsdextrautils  # tools/table1; `column` in tools/main-job
   nlohmann-json3-dev     # calibration JSON (marg-calibrate, marg-eval --calibration)
+  libsystemd-dev  # sd-bus: marg-recv --ble talks to BlueZ over D-Bus
+  dbus-daemon python3-dbus python3-gi  # the BLE tests: a private bus and the stand-in BlueZ
 )
 
 marg_install_deps() {
