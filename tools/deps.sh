@@ -9,6 +9,7 @@ MARG_DEPS=(
   gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib libnewlib-arm-none-eabi qemu-system-arm
   socat chromium libjs-three fonts-dejavu-core
   python3 bsdextrautils  # tools/table1; `column` in tools/main-job
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib  # the Python module marg, its tests, examples/python
   libsystemd-dev  # sd-bus: marg-recv --ble talks to BlueZ over D-Bus
   dbus-daemon python3-dbus python3-gi  # the BLE tests: a private bus and the stand-in BlueZ
 )
