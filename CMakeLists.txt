@@ -70,9 +70,6 @@ endif()
 foreach(area ${MARG_AREAS})
   add_subdirectory(${area})
 endforeach()
-if(MARG_BUILD_PYTHON AND EXISTS ${PROJECT_SOURCE_DIR}/python/CMakeLists.txt)
-  add_subdirectory(python)
-endif()
 
 include(MargPackage)  # marg::* aliases; install + export when MARG_INSTALL
 
@@ -81,4 +78,7 @@ if(MARG_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
   add_subdirectory(examples)
+endif()
+if(MARG_BUILD_PYTHON)  # after enable_testing(): it adds the python tests
+  add_subdirectory(python)
 endif()
