@@ -1,5 +1,5 @@
 # marg_hal_linux: i2c-dev, libgpiod v1.6, termios and file backends of the HAL, with every
 # system call behind hal::lnx::Sys so the tests can drive them through a fake.
-add_library(marg_hal_linux STATIC src/backends.cpp src/real_sys.cpp)
+add_library(marg_hal_linux STATIC src/backends.cpp src/real_sys.cpp src/serial_source.cpp)
 target_include_directories(marg_hal_linux PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(marg_hal_linux PUBLIC marg_hal PkgConfig::GPIOD PRIVATE marg_warnings)

@@ -85,4 +85,16 @@ hal::Status store_calibration(hal::Storage& st, const Calibration& cal) {
   return hal::store_record(st, Calibration::kVersion, hal::ConstBytes(buf, Calibration::kBytes));
 }
 
+hal::Status erase_calibration(hal::Storage& st) {
+  std::uint8_t blank[32];
+  for (std::uint8_t& b : blank) b = 0xFFu;
+  const std::size_t n = hal::record::kHeader + Calibration::kBytes + hal::record::kTrailer;
+  for (std::size_t off = 0; off < n && off < st.capacity(); off += sizeof blank) {
+    const std::size_t k = n - off < sizeof blank ? n - off : sizeof blank;
+    const hal::Status s = st.write(off, hal::ConstBytes(blank, k));
+    if (s != hal::Status::Ok) return s;
+  }
+  return hal::Status::Ok;
+}
+
 }  // namespace app

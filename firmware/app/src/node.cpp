@@ -59,8 +59,11 @@ hal::Status Node::start() {
 
   cal_ = Calibration::identity();
   report_.calibration = storage_ != nullptr ? load_calibration(*storage_, cal_) : hal::Status::NotFound;
+  cal_state_ = CalState::Stored;
+  cal_since_us_ = clock_.now_us();
   if (report_.calibration != hal::Status::Ok) {
     cal_ = Calibration::identity();
+    cal_state_ = CalState::None;
     sticky_flags_ |= nflag::kUncalibrated;
   }
 
@@ -116,7 +119,17 @@ void Node::check_mag(bool force) {
 
 hal::Status Node::send(std::int64_t t_us, std::uint32_t flags, const drivers::ImuReading& imu,
                        const drivers::MagReading& mag) {
-  const marg::Quat& q = agof_.orientation();
+  // Held back (stream off, decimation): not sent, no sequence number used; its events
+  // ride on the next frame that is sent.
+  if (!streaming_ || ++decim_count_ < decimate_) {
+    held_flags_ |= flags & kEventFlags;
+    return hal::Status::Ok;
+  }
+  decim_count_ = 0;
+  flags |= held_flags_;
+  held_flags_ = 0;
+  const marg::Quat q = tare_on_ ? marg::Quat(marg::quat_mul<float>(tare_, agof_.orientation()))
+                                : agof_.orientation();
   const float qa[4] = {q[0], q[1], q[2], q[3]};
   const std::int64_t t = t_us - time_origin_us_;
   // Sized for the larger of the two forms; both are assembled on the stack.
@@ -166,6 +179,12 @@ hal::Status Node::send(std::int64_t t_us, std::uint32_t flags, const drivers::Im
 }
 
 hal::Status Node::step() {
+  const hal::Status s = step_sample();
+  poll_commands();
+  return s;
+}
+
+hal::Status Node::step_sample() {
   std::int64_t t_us = 0;
   std::uint32_t dropped = 0;
   std::uint32_t flags = sticky_flags_ | pending_flags_;

@@ -27,6 +27,7 @@ void Decoder::reset() {
   truncated_ = false;
   synced_ = false;
   last_gap_ = 0;
+  reply_ready_ = false;
   c_ = DecoderCounters{};
   for (SeqTracker& t : nodes_) t = SeqTracker{};
 }
@@ -77,6 +78,15 @@ void Decoder::count_bad(ParseResult why, bool cobs_ok) {
   }
 }
 
+bool Decoder::try_reply() {
+  std::uint8_t buf[kMaxAcceptedFrame];
+  const std::size_t m = cobs_decode(hal::ConstBytes(raw_, len_), hal::Bytes(buf, sizeof buf));
+  if (m == 0u || buf[0] != ftype::kReply || !parse_reply(hal::ConstBytes(buf, m), reply_)) return false;
+  reply_ready_ = true;
+  ++c_.replies;
+  return true;
+}
+
 void Decoder::accept(const Frame& f) {
   frame_ = f;
   ++c_.frames;
@@ -103,6 +113,8 @@ bool Decoder::end_of_chunk() {
       accept(f);
       return true;
     }
+    // A good frame of another type: a command reply (the node delimits each one).
+    if (cobs_ok && try_reply()) return false;
   }
   // A frame behind garbage or behind a cut-off frame: the longest suffix that is a frame.
   constexpr std::size_t kMinEncoded = cobs_max_encoded(kHeaderBytes + kCrcBytes);

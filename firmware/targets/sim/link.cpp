@@ -81,8 +81,7 @@ hal::Status TcpSink::write(hal::ConstBytes data) {
   return hal::Status::Ok;
 }
 
-hal::Status LinkSink::write(hal::ConstBytes data) {
-  if (dead_) return last_error_;
+void LinkSink::pace() {
   if (speed_ > 0.0) {
     const std::int64_t v = clock_.now_us();
     const auto w = std::chrono::steady_clock::now();
@@ -96,6 +95,11 @@ hal::Status LinkSink::write(hal::ConstBytes data) {
       if (due > w) std::this_thread::sleep_until(due);
     }
   }
+}
+
+hal::Status LinkSink::write(hal::ConstBytes data) {
+  if (dead_) return last_error_;
+  pace();
   const hal::Status s = inner_.write(data);
   if (s == hal::Status::Ok) {
     failures_in_row_ = 0;

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "hal/byte_sink.hpp"
+#include "hal/byte_source.hpp"
 #include "sim/clock.hpp"
 
 namespace sim {
@@ -24,6 +25,8 @@ class TcpSink final : public hal::ByteSink {
   bool connect(const std::string& host, const std::string& port, int connect_timeout_ms,
                int write_timeout_ms, std::string& err);
   hal::Status write(hal::ConstBytes data) override;
+  /// The connected socket (the downlink reads it too), -1 before connect().
+  [[nodiscard]] int fd() const { return fd_; }
 
  private:
   int fd_ = -1;
@@ -36,6 +39,10 @@ class LinkSink final : public hal::ByteSink {
   LinkSink(hal::ByteSink& inner, VirtualClock& clock, double speed, std::uint32_t max_failures = 3)
       : inner_(inner), clock_(clock), speed_(speed), max_failures_(max_failures) {}
   hal::Status write(hal::ConstBytes data) override;
+  /// Waits until wall time has caught up with the virtual clock (speed > 0). write() does
+  /// it; the downlink's reads do it too, so a node that sends nothing (stream off) still
+  /// runs at the recording's pace.
+  void pace();
   [[nodiscard]] bool dead() const { return dead_; }
   [[nodiscard]] std::uint64_t bytes() const { return bytes_; }
   [[nodiscard]] std::uint32_t failures() const { return failures_total_; }
@@ -54,6 +61,20 @@ class LinkSink final : public hal::ByteSink {
   bool dead_ = false;
   std::uint64_t bytes_ = 0;
   hal::Status last_error_ = hal::Status::Ok;
+};
+
+/// A downlink read through the link's pacing (see LinkSink::pace).
+class PacedSource final : public hal::ByteSource {
+ public:
+  PacedSource(hal::ByteSource& inner, LinkSink& link) : inner_(inner), link_(link) {}
+  hal::Status read(hal::Bytes out, std::size_t& n) override {
+    link_.pace();
+    return inner_.read(out, n);
+  }
+
+ private:
+  hal::ByteSource& inner_;
+  LinkSink& link_;
 };
 
 /// Splits "HOST:PORT" (HOST may be [v6]); false when malformed.

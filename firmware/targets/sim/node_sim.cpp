@@ -9,6 +9,10 @@
 //            [--calibration BLOB] [--no-self-test] [--out OUT.csv]
 //            [--format binary|text] [--node-id N] [--raw] [--bias]
 //            [--serial PATH [--baud N] | --tcp HOST:PORT] [--speed X] [--write-timeout MS]
+//            [--commands FILE] [--replies FILE] [--storage FILE]
+// Commands (docs/protocol.md section 11) come from the link (the pty/tty or the TCP socket
+// is read too) and from a --commands script of "<seconds> <command>" lines; replies to the
+// script's commands (and any others) are printed on stderr or written to --replies.
 // SPEC syntax: sim/bus/include/sim/fault.hpp (e.g. lis3mdl:nack@reg=0x28,from=2.0s,count=10).
 #include <cstdio>
 #include <cstdlib>
@@ -18,6 +22,7 @@
 #include <vector>
 
 #include "hal/linux/backends.hpp"
+#include "hal/linux/serial_source.hpp"
 #include "link.hpp"
 #include "rig.hpp"
 
@@ -35,6 +40,7 @@ int usage() {
                "                [--fault SPEC]... [--calibration BLOB] [--no-self-test] [--out OUT.csv]\n"
                "                [--format binary|text] [--node-id N] [--raw] [--bias]\n"
                "                [--serial PATH [--baud N] | --tcp HOST:PORT] [--speed X] [--write-timeout MS]\n"
+               "                [--commands FILE] [--replies FILE] [--storage FILE]\n"
                "  --out        t,qw,qx,qy,qz of every sample sent once the filter is initialised\n"
                "  --format     the node's output: binary frames (default) or text lines\n"
                "  --node-id    node id in the frames (default 1); --raw / --bias add those blocks\n"
@@ -42,6 +48,10 @@ int usage() {
                "  --tcp        also write the stream to a TCP receiver (connects as a client)\n"
                "  --speed      pace the output: 1 = the recording's time, 0 = as fast as possible (default)\n"
                "  --write-timeout  ms a write may block before the frame counts as lost (default 5000)\n"
+               "  --commands   a script of '<seconds> <command>' lines (seconds into the recording) sent to\n"
+               "               the node's command channel, as frames (binary) or lines (--format text)\n"
+               "  --replies    write '<seconds> <reply line>' per reply there (default: stderr)\n"
+               "  --storage    the node's storage as a file: loaded at start, written back at the end\n"
                "  (--out or a link is required)\n"
                "  SPEC := DEVICE:KIND[@key=value,...]\n"
                "    DEVICE lsm6dsox|lis3mdl (chip set lsm6dsox+lis3mdl), icm20948|ak09916 (icm20948)\n"
@@ -56,6 +66,7 @@ int usage() {
 
 int main(int argc, char** argv) {
   std::string recording, out_path, chips = "lsm6dsox+lis3mdl", cal_path, serial_path, tcp_addr;
+  std::string commands_path, replies_path, storage_path;
   unsigned long baud = 115200, write_timeout_ms = 5000;
   double speed = 0.0;
   std::vector<sim::FaultSpec> faults;
@@ -87,6 +98,9 @@ int main(int argc, char** argv) {
     else if (a == "--serial") { if (!value(serial_path)) return usage(); }
     else if (a == "--baud") { if (!value(v) || !parse_ul(v, 4000000, baud)) return usage(); }
     else if (a == "--tcp") { if (!value(tcp_addr)) return usage(); }
+    else if (a == "--commands") { if (!value(commands_path)) return usage(); }
+    else if (a == "--replies") { if (!value(replies_path)) return usage(); }
+    else if (a == "--storage") { if (!value(storage_path)) return usage(); }
     else if (a == "--write-timeout") { if (!value(v) || !parse_ul(v, 600000, write_timeout_ms)) return usage(); }
     else if (a == "--speed") {
       if (!value(v)) return usage();
@@ -121,6 +135,23 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  std::vector<sim::ScriptCommand> script_cmds;
+  if (!commands_path.empty()) {
+    std::string serr;
+    if (!sim::load_command_script(commands_path, script_cmds, serr)) {
+      std::fprintf(stderr, "node-sim: --commands %s\n", serr.c_str());
+      return 2;
+    }
+  }
+  std::FILE* replies = stderr;
+  if (!replies_path.empty()) {
+    replies = std::fopen(replies_path.c_str(), "w");
+    if (replies == nullptr) {
+      std::fprintf(stderr, "node-sim: cannot write '%s'\n", replies_path.c_str());
+      return 1;
+    }
+  }
+
   marg_host::Recording rec;
   marg_host::ReadError rerr;
   if (!marg_host::load_recording(recording, rec, rerr)) {
@@ -132,10 +163,13 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "node-sim: cannot read calibration '%s'\n", cal_path.c_str());
     return 1;
   }
+  if (!storage_path.empty()) (void)rig.storage.load_file(storage_path);  // absent: blank
   // The link (optional): where the node's own byte stream goes besides the decoded --out.
   hal::lnx::RealSys sys;
   std::unique_ptr<hal::lnx::SerialSink> serial;
   std::unique_ptr<sim::TcpSink> tcp;
+  hal::lnx::SerialSource link_in(sys);
+  bool have_link_in = false;
   hal::ByteSink* transport = nullptr;
   std::string link_name;
   if (!serial_path.empty()) {
@@ -148,6 +182,8 @@ int main(int argc, char** argv) {
     }
     transport = serial.get();
     link_name = serial_path;
+    // The downlink: a tty or pty is read back (a plain file or FIFO has no downlink).
+    if (serial->is_tty()) have_link_in = link_in.open(serial_path.c_str()) == hal::Status::Ok;
   } else if (!tcp_addr.empty()) {
     std::string host, port, cerr;
     if (!sim::split_host_port(tcp_addr, host, port)) return usage();
@@ -158,20 +194,48 @@ int main(int argc, char** argv) {
     }
     transport = tcp.get();
     link_name = "tcp " + tcp_addr;
+    link_in.attach(tcp->fd());
+    have_link_in = true;
   }
   std::unique_ptr<sim::LinkSink> link;
   if (transport != nullptr) link = std::make_unique<sim::LinkSink>(*transport, rig.clock, speed);
 
+  sim::ScriptSource script(rig.clock, script_cmds, config.output.format == app::OutputFormat::Text);
+  sim::ChainSource downlink(script_cmds.empty() ? nullptr : &script, have_link_in ? &link_in : nullptr);
+  const bool any_downlink = !script_cmds.empty() || have_link_in;
+
+  std::unique_ptr<sim::PacedSource> paced;
+  if (link) paced = std::make_unique<sim::PacedSource>(downlink, *link);
+  hal::ByteSource* dl = paced ? static_cast<hal::ByteSource*>(paced.get()) : &downlink;
+
   sim::RunResult res;
   std::string err;
-  const bool ok = sim::run_recording(rig, rec, faults, config, res, err, link.get());
+  const bool ok = sim::run_recording(rig, rec, faults, config, res, err, link.get(),
+                                     any_downlink ? dl : nullptr,
+                                     script_cmds.empty() ? nullptr : &script);
   if (!ok) std::fprintf(stderr, "node-sim: %s\n", err.c_str());
   // Close the link first: a receiver waiting for the end of the stream sees it now.
   serial.reset();
   tcp.reset();
 
-  std::size_t written = 0;
   bool write_ok = true;
+  for (const sim::ReplyRow& r : res.replies) {
+    char line[proto::kMaxReplyText + 32];
+    (void)proto::format_reply_line(r.reply, line, sizeof line);
+    std::fprintf(replies, "%.6f %s", static_cast<double>(r.t_us) * 1e-6, line);
+  }
+  if (replies != stderr) write_ok = std::fclose(replies) == 0;
+  if (!storage_path.empty()) {
+    std::FILE* sf = std::fopen(storage_path.c_str(), "wb");
+    const std::vector<std::uint8_t>& b = rig.storage.bytes();
+    const bool sok = sf != nullptr && std::fwrite(b.data(), 1, b.size(), sf) == b.size();
+    if (sf == nullptr || std::fclose(sf) != 0 || !sok) {
+      std::fprintf(stderr, "node-sim: cannot write storage '%s'\n", storage_path.c_str());
+      write_ok = false;
+    }
+  }
+
+  std::size_t written = 0;
   if (!out_path.empty()) {
     std::FILE* f = std::fopen(out_path.c_str(), "w");
     if (f == nullptr) {
@@ -185,7 +249,7 @@ int main(int argc, char** argv) {
                    r.q[2], r.q[3]);
       ++written;
     }
-    write_ok = std::fclose(f) == 0;
+    write_ok = std::fclose(f) == 0 && write_ok;
   }
 
   const app::NodeCounters& c = res.counters;
@@ -206,6 +270,16 @@ int main(int argc, char** argv) {
                c.mag_read_errors, res.bus_errors, c.stuck, c.config_checks, c.config_mismatches,
                c.recoveries, c.recovery_failures, c.filter_not_advanced, c.sink_errors, res.fault_hits,
                res.parse_errors);
+  if (any_downlink) {
+    const app::CommandCounters& k = res.commands;
+    std::fprintf(stderr,
+                 "  commands: bytes %u, frames %u, lines %u, acks %u, nacks %u (", k.bytes, k.frames, k.lines,
+                 k.acks, k.nacks);
+    for (std::size_t i = 1; i < proto::kReasonCount; ++i)
+      std::fprintf(stderr, "%s%s %u", i > 1 ? ", " : "", proto::reason_name(static_cast<proto::Reason>(i)),
+                   k.by_reason[i]);
+    std::fprintf(stderr, "), replies %zu, reboots %u\n", res.replies.size(), res.reboots);
+  }
   if (link) {
     std::fprintf(stderr, "  link %s: %s, %llu bytes, %u failed writes%s\n", link_name.c_str(),
                  config.output.format == app::OutputFormat::Text ? "text" : "binary",

@@ -4,6 +4,8 @@
 #include <cinttypes>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <optional>
 
 #include "drivers/ak09916.hpp"
 #include "drivers/icm20948.hpp"
@@ -91,11 +93,94 @@ hal::Status FrameSink::write(hal::ConstBytes data) {
     r.flags = f.flags;
     cb_(r, f);
   });
+  proto::Reply reply;
+  // A reply ends its chunk, so it is always the last event of a write that holds it.
+  if (dec_.take_reply(reply) && rcb_) rcb_(reply);
   return hal::Status::Ok;
 }
 
+bool load_command_script(const std::string& path, std::vector<ScriptCommand>& out, std::string& err) {
+  std::ifstream f(path);
+  if (!f) {
+    err = path + ": cannot open";
+    return false;
+  }
+  out.clear();
+  std::string line;
+  int no = 0;
+  std::int64_t last = 0;
+  while (std::getline(f, line)) {
+    ++no;
+    const std::string where = path + ":" + std::to_string(no) + ": ";
+    const auto hash = line.find('#');
+    if (hash != std::string::npos) line.erase(hash);
+    while (!line.empty() && (line.back() == ' ' || line.back() == '\t' || line.back() == '\r')) line.pop_back();
+    std::size_t i = line.find_first_not_of(" \t");
+    if (i == std::string::npos) continue;
+    const char* start = line.c_str() + i;
+    char* end = nullptr;
+    const double t = std::strtod(start, &end);
+    if (end == start || (*end != ' ' && *end != '\t')) {
+      err = where + "expected '<seconds> <command>'";
+      return false;
+    }
+    if (!(t >= 0.0 && t < 1e6)) {
+      err = where + "time must be 0..1e6 s";
+      return false;
+    }
+    const auto t_us = static_cast<std::int64_t>(t * 1e6 + 0.5);
+    if (t_us < last) {
+      err = where + "times must not go back";
+      return false;
+    }
+    last = t_us;
+    std::string cmd = line.substr(static_cast<std::size_t>(end - line.c_str()));
+    cmd.erase(0, cmd.find_first_not_of(" \t"));
+    if (cmd.empty()) {
+      err = where + "no command after the time";
+      return false;
+    }
+    if (cmd.size() > proto::kMaxCommandText) {
+      err = where + "command longer than " + std::to_string(proto::kMaxCommandText) + " characters";
+      return false;
+    }
+    out.push_back({t_us, cmd, no});
+  }
+  return true;
+}
+
+hal::Status ScriptSource::read(hal::Bytes out, std::size_t& n) {
+  n = 0;
+  const std::int64_t now = clock_.now_us() - t0_;
+  while (next_ < cmds_.size() && cmds_[next_].t_us <= now && pos_ == bytes_.size()) {
+    const ScriptCommand& c = cmds_[next_++];
+    bytes_.clear();
+    pos_ = 0;
+    const auto id = static_cast<std::uint16_t>(c.line);
+    if (text_) {
+      const std::string l = std::to_string(id) + " " + c.text + "\n";
+      bytes_.assign(l.begin(), l.end());
+    } else {
+      std::uint8_t buf[proto::kMaxCommandWire];
+      const std::size_t m = proto::encode_command(id, c.text.data(), c.text.size(), hal::Bytes(buf, sizeof buf));
+      bytes_.assign(buf, buf + m);
+    }
+  }
+  while (pos_ < bytes_.size() && n < out.size()) out[n++] = bytes_[pos_++];
+  return hal::Status::Ok;
+}
+
+hal::Status ChainSource::read(hal::Bytes out, std::size_t& n) {
+  n = 0;
+  hal::Status s = hal::Status::Ok;
+  if (a_ != nullptr) s = a_->read(out, n);
+  if (n > 0 || b_ == nullptr) return s;
+  return b_->read(out, n);
+}
+
 bool run_recording(Rig& rig, const marg_host::Recording& rec, const std::vector<FaultSpec>& faults,
-                   const app::NodeConfig& config, RunResult& out, std::string& err, hal::ByteSink* link) {
+                   const app::NodeConfig& config, RunResult& out, std::string& err, hal::ByteSink* link,
+                   hal::ByteSource* downlink, ScriptSource* script) {
   out = RunResult{};
   for (const FaultSpec& f : faults) {
     if (rig.model(f.device) == nullptr) {
@@ -103,7 +188,14 @@ bool run_recording(Rig& rig, const marg_host::Recording& rec, const std::vector<
       return false;
     }
   }
+  std::int64_t t0 = 0;
+  auto on_reply = [&](const proto::Reply& reply) { out.replies.push_back({rig.clock.now_us() - t0, reply}); };
   LineSink lines([&](const std::string& line) {
+    proto::Reply reply;
+    if (proto::parse_reply_line(line.data(), line.size(), reply)) {
+      on_reply(reply);
+      return;
+    }
     OutRow r;
     if (!parse_line(line, r)) {
       ++out.parse_errors;
@@ -111,12 +203,15 @@ bool run_recording(Rig& rig, const marg_host::Recording& rec, const std::vector<
     }
     out.rows.push_back(r);
   });
-  FrameSink frames([&](const OutRow& r, const proto::Frame&) { out.rows.push_back(r); });
+  FrameSink frames([&](const OutRow& r, const proto::Frame&) { out.rows.push_back(r); }, on_reply);
   hal::ByteSink& capture =
       config.output.format == app::OutputFormat::Text ? static_cast<hal::ByteSink&>(lines) : frames;
   TeeSink tee(capture, link != nullptr ? *link : capture);
   hal::ByteSink& sink = link != nullptr ? static_cast<hal::ByteSink&>(tee) : capture;
-  app::Node node(*rig.imu, *rig.mag, *rig.drdy, rig.clock, sink, &rig.storage, config);
+  std::optional<app::Node> node_box;
+  node_box.emplace(*rig.imu, *rig.mag, *rig.drdy, rig.clock, sink, &rig.storage, config);
+  app::Node* node_p = &*node_box;
+  app::Node& node = *node_p;
   ReplaySource replay(rig.clock, rec, *rig.imu_model, *rig.mag_model);
   replay.prime();
   for (const FaultSpec& f : faults)
@@ -133,8 +228,10 @@ bool run_recording(Rig& rig, const marg_host::Recording& rec, const std::vector<
   // The recording starts on a whole millisecond after start-up, at kReplayOriginUs at the
   // earliest, so relative fault times mean "seconds into the recording".
   const std::int64_t now = rig.clock.now_us();
-  const std::int64_t t0 = now < kReplayOriginUs ? kReplayOriginUs : (now / 1000 + 1) * 1000;
+  t0 = now < kReplayOriginUs ? kReplayOriginUs : (now / 1000 + 1) * 1000;
   node.set_time_origin(t0);
+  node.set_downlink(downlink);
+  if (script != nullptr) script->set_origin(t0);
   for (const FaultSpec& f : faults) {
     if (!f.relative) continue;
     Fault g = f.fault;
@@ -151,11 +248,22 @@ bool run_recording(Rig& rig, const marg_host::Recording& rec, const std::vector<
   // Run until every row has been converted and the last edge served; each step moves the
   // clock (to the next event or by the data-ready timeout), so this always ends.
   while (!replay.done() || rig.drdy->pending()) {
-    const hal::Status s = node.step();
+    const hal::Status s = node_p->step();
     (void)s;  // every outcome is counted by the node
+    if (node_p->reboot_requested()) {
+      // A reboot: RAM state is gone (settings set by command too), storage stays.
+      ++out.reboots;
+      node_box.emplace(*rig.imu, *rig.mag, *rig.drdy, rig.clock, sink, &rig.storage, config);
+      node_p = &*node_box;
+      const hal::Status st2 = node_p->start();
+      (void)st2;  // a failed restart shows in the counters and flags of what follows
+      node_p->set_time_origin(t0);
+      node_p->set_downlink(downlink);
+    }
   }
-  out.counters = node.counters();
-  out.bus_errors = node.bus_errors();
+  out.counters = node_p->counters();
+  out.commands = node_p->command_counters();
+  out.bus_errors = node_p->bus_errors();
   out.rows_played = replay.rows_played();
   out.frames = frames.counters();
   out.parse_errors += frames.counters().errors();

@@ -76,12 +76,12 @@ bool split_host_port(const std::string& s, const std::string& default_host, std:
   return !port.empty() && port.size() <= 5 && port.find_first_not_of("0123456789") == std::string::npos;
 }
 
-int open_serial(const std::string& path, unsigned baud, std::string& err) {
+int open_serial(const std::string& path, unsigned baud, std::string& err, bool read_write) {
   int fd = -1;
   if (path == "-") {
     fd = ::fcntl(STDIN_FILENO, F_DUPFD_CLOEXEC, 0);
   } else {
-    fd = ::open(path.c_str(), O_RDONLY | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+    fd = ::open(path.c_str(), (read_write ? O_RDWR : O_RDONLY) | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
   }
   if (fd < 0) {
     err = path + ": " + std::strerror(errno);

@@ -40,5 +40,7 @@ struct Calibration {
 /// storage error; on anything but Ok, cal is left untouched.
 [[nodiscard]] hal::Status load_calibration(hal::Storage& st, Calibration& cal);
 [[nodiscard]] hal::Status store_calibration(hal::Storage& st, const Calibration& cal);
+/// Blanks the record (0xFF, as erased flash): the next load finds NotFound.
+[[nodiscard]] hal::Status erase_calibration(hal::Storage& st);
 
 }  // namespace app

@@ -11,11 +11,13 @@
 #include "app/calibration.hpp"
 #include "drivers/sensor.hpp"
 #include "hal/byte_sink.hpp"
+#include "hal/byte_source.hpp"
 #include "hal/clock.hpp"
 #include "hal/data_ready.hpp"
 #include "hal/storage.hpp"
 #include "app/node_filter.hpp"
 #include "marg/agof.hpp"
+#include "proto/command.hpp"
 
 namespace app {
 
@@ -80,6 +82,33 @@ struct NodeCounters {
   std::uint32_t filter_not_advanced = 0;
 };
 
+/// The command channel's counters (docs/protocol.md section 11): every downlink chunk that
+/// was no good command is counted by its reason.
+struct CommandCounters {
+  std::uint32_t bytes = 0;        ///< downlink bytes read
+  std::uint32_t frames = 0;       ///< good command frames
+  std::uint32_t lines = 0;        ///< text command lines
+  std::uint32_t acks = 0;
+  std::uint32_t nacks = 0;        ///< = sum of by_reason[1..]
+  std::uint32_t by_reason[proto::kReasonCount] = {};
+  std::uint32_t replies_sent = 0;
+  std::uint32_t replies_failed = 0;  ///< the sink refused a reply
+  std::uint32_t source_errors = 0;   ///< the byte source reported an error
+};
+
+/// Bits of a sample's flags that report an event (not a state): a sample that is not sent
+/// (stream off, decimation) passes them on to the next frame that is.
+constexpr std::uint32_t kEventFlags = nflag::kImuReadFailed | nflag::kMagReadFailed | nflag::kRecovered |
+                                      nflag::kDrdyTimeout | nflag::kStuck | nflag::kNotAdvanced |
+                                      nflag::kMissedEdges;
+
+/// What the node knows about the calibration it applies.
+enum class CalState : std::uint8_t {
+  None,     ///< identity: nothing stored, nothing computed
+  Stored,   ///< loaded from storage or just written there
+  Unsaved,  ///< computed or changed since: `cal store` keeps it
+};
+
 struct StartupReport {
   hal::Status imu_init = hal::Status::NotReady;
   hal::Status imu_self_test = hal::Status::NotReady;
@@ -87,6 +116,11 @@ struct StartupReport {
   hal::Status mag_self_test = hal::Status::NotReady;
   hal::Status calibration = hal::Status::NotReady;
 };
+
+class TextWriter;
+
+/// CRC-32 of the filter settings, field by field: `info` reports it.
+[[nodiscard]] std::uint32_t settings_digest(const marg::AgofSettings& s);
 
 class Node {
  public:
@@ -96,9 +130,24 @@ class Node {
   /// Ok when the accelerometer/gyro is up. A magnetometer that does not come up is retried
   /// every check interval (the filter waits for it to initialise).
   hal::Status start();
-  /// One data-ready cycle. Ok: a line was sent (possibly flagged); Timeout / NotReady: no
-  /// sample this cycle (counted); a sink failure is counted and returned.
+  /// One data-ready cycle. Ok: a line was sent (possibly flagged) or the sample was held back
+  /// (stream off, decimation); Timeout / NotReady: no sample this cycle (counted); a sink
+  /// failure is counted and returned. Then at most kDownlinkBytesPerStep downlink bytes are
+  /// read and at most one command is handled (bounded work per sample).
   hal::Status step();
+
+  /// The command channel's input (nullptr: none). Replies go to the stream's sink.
+  void set_downlink(hal::ByteSource* source) { downlink_ = source; }
+  static constexpr std::size_t kDownlinkBytesPerStep = 64;
+  [[nodiscard]] const CommandCounters& command_counters() const { return cmd_; }
+  /// `reboot` was acknowledged: the target restarts the node (MCU: a system reset; node-sim
+  /// and node-linux: start() again) and calls clear_reboot().
+  [[nodiscard]] bool reboot_requested() const { return reboot_; }
+  void clear_reboot() { reboot_ = false; }
+  [[nodiscard]] bool streaming() const { return streaming_; }
+  [[nodiscard]] CalState cal_state() const { return cal_state_; }
+  /// Node time, µs: data-ready time − origin (what the frames carry, unwrapped).
+  [[nodiscard]] std::int64_t node_time_us() { return clock_.now_us() - time_origin_us_; }
 
   [[nodiscard]] const NodeCounters& counters() const { return counters_; }
   [[nodiscard]] const StartupReport& startup() const { return report_; }
@@ -116,8 +165,20 @@ class Node {
   hal::Status bring_up_mag();
   void check_imu(bool force);
   void check_mag(bool force);
+  hal::Status step_sample();
   hal::Status send(std::int64_t t_us, std::uint32_t flags, const drivers::ImuReading& imu,
                    const drivers::MagReading& mag);
+  // The command channel (node_commands.cpp).
+  void poll_commands();
+  void handle(const proto::Command& c, proto::Reply& r);
+  void nack(proto::Reply& r, proto::Reason why, const char* text);
+  void send_reply(proto::Reply& r, bool text);
+  [[nodiscard]] bool allowed_during_calibration(proto::Op op) const;
+  // Calibration sessions (node_cal.cpp): cal gyro / mag / acc.
+  [[nodiscard]] bool cal_busy() const;
+  [[nodiscard]] bool cal_allows(proto::Op op) const;
+  /// Handles a cal gyro/mag/acc op; false when it answered with a nack (r set).
+  bool handle_cal(const proto::Command& c, proto::Reply& r, TextWriter& w);
 
   drivers::ImuDriver& imu_;
   drivers::MagDriver& mag_;
@@ -140,6 +201,22 @@ class Node {
   std::int64_t time_origin_us_ = 0;
   bool need_delimiter_ = true;  ///< binary: a 0x00 before the next frame (stream start, after a failed write)
   bool mag_up_ = false;
+  // Command channel state (survives start(): a reboot resets it by constructing anew).
+  hal::ByteSource* downlink_ = nullptr;
+  proto::DownlinkReader reader_{};
+  std::uint8_t dl_buf_[kDownlinkBytesPerStep] = {};
+  std::size_t dl_pos_ = 0;
+  std::size_t dl_len_ = 0;
+  CommandCounters cmd_{};
+  bool streaming_ = true;
+  std::uint32_t decimate_ = 1;
+  std::uint32_t decim_count_ = 0;
+  std::uint32_t held_flags_ = 0;  ///< event flags of samples not sent, for the next frame
+  bool tare_on_ = false;
+  marg::Quat tare_ = marg::quat_identity<float>();  ///< earth-frame rotation applied to q
+  bool reboot_ = false;
+  CalState cal_state_ = CalState::None;
+  std::int64_t cal_since_us_ = 0;  ///< node clock when the calibration in use was loaded or made
 };
 
 }  // namespace app

@@ -9,6 +9,7 @@
 #include <cstdint>
 
 #include "hal/span.hpp"
+#include "proto/command.hpp"
 #include "proto/frame.hpp"
 
 namespace proto {
@@ -44,6 +45,7 @@ struct DecoderCounters {
   std::uint32_t gaps = 0;            ///< sequence gaps, all nodes
   std::uint32_t lost = 0;            ///< frames missing by sequence number, all nodes
   std::uint32_t out_of_order = 0;
+  std::uint32_t replies = 0;         ///< command replies (frame type 0x11), see take_reply()
   [[nodiscard]] std::uint32_t errors() const { return crc_errors + malformed + bad_version; }
 };
 
@@ -61,6 +63,14 @@ class Decoder {
   /// Frames missing right before the last good frame (its node's sequence gap).
   [[nodiscard]] std::uint32_t last_gap() const { return last_gap_; }
   [[nodiscard]] const DecoderCounters& counters() const { return c_; }
+  /// A command reply frame (docs/protocol.md section 11) completed by the last push: true
+  /// once per reply, which it copies out. Replies are not sample frames: push() is false.
+  bool take_reply(Reply& out) {
+    if (!reply_ready_) return false;
+    reply_ready_ = false;
+    out = reply_;
+    return true;
+  }
   [[nodiscard]] const SeqStats& node(std::uint8_t id) const { return nodes_[id].stats(); }
   void reset();
 
@@ -73,6 +83,7 @@ class Decoder {
   ParseResult try_frame(std::size_t start, Frame& f, bool& cobs_ok) const;
   void count_bad(ParseResult why, bool cobs_ok);
   void accept(const Frame& f);
+  bool try_reply();
 
   std::uint8_t raw_[2 * kMaxEncoded] = {};
   std::size_t len_ = 0;
@@ -81,6 +92,8 @@ class Decoder {
   bool synced_ = false;     ///< a delimiter has been seen
   Frame frame_{};
   std::uint32_t last_gap_ = 0;
+  Reply reply_{};
+  bool reply_ready_ = false;
   DecoderCounters c_{};
   SeqTracker nodes_[256];
 };

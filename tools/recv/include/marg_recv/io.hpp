@@ -8,7 +8,8 @@
 namespace marg_recv {
 
 /// "-" is stdin. A tty is set raw 8N1 at baud (ignored for a pty's line, harmless).
-[[nodiscard]] int open_serial(const std::string& path, unsigned baud, std::string& err);
+/// read_write: opened for writing too (marg-ctl sends commands on it).
+[[nodiscard]] int open_serial(const std::string& path, unsigned baud, std::string& err, bool read_write = false);
 /// Listening socket on host:port (port 0: the kernel picks; bound() tells which).
 [[nodiscard]] int tcp_listen(const std::string& host, const std::string& port, std::string& err);
 /// Connected socket (the connect itself blocks briefly on loopback/LAN).

@@ -1,0 +1,12 @@
+# The command channel (docs/protocol.md section 11), ctest label `commands`: the codec, the
+# node's handler in simulation (every command, bad input, random downlink), and end to end
+# node-sim ↔ socat pty ↔ marg-ctl.
+add_executable(test_commands command_codec_test.cpp node_commands_test.cpp)
+target_link_libraries(test_commands PRIVATE GTest::gtest_main marg_warnings marg_proto marg_node_rig
+  marg_drv_lsm6dsox marg_drv_lis3mdl marg_drv_icm20948 marg_drv_ak09916)
+target_compile_definitions(test_commands PRIVATE MARG_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data")
+gtest_discover_tests(test_commands DISCOVERY_TIMEOUT 60 PROPERTIES LABELS commands)
+
+add_test(NAME commands_e2e_pty COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e_pty_commands.sh)
+set_tests_properties(commands_e2e_pty PROPERTIES LABELS "commands;e2e" TIMEOUT 120
+  ENVIRONMENT "NODE_SIM=$<TARGET_FILE:node-sim>;MARG_CTL=$<TARGET_FILE:marg-ctl>;RECORDING=${CMAKE_SOURCE_DIR}/tests/data/broad_01_first70s.csv.gz")
