@@ -22,7 +22,7 @@
 #include <vector>
 
 #include "hal/linux/backends.hpp"
-#include "hal/linux/serial_source.hpp"
+#include "hal/linux/byte_source.hpp"
 #include "link.hpp"
 #include "rig.hpp"
 

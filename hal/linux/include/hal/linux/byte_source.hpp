@@ -1,4 +1,4 @@
-// hal::lnx::SerialSource: the downlink of a tty, pty or socket as a hal::ByteSource: a
+// Linux backend of hal/byte_source.hpp: hal::ByteSource on a tty, pty or socket, a
 // non-blocking read of what has arrived. On a tty it takes the line settings the sink set
 // (raw 8N1); the node reads it once per sample.
 #pragma once

@@ -1,5 +1,5 @@
-// SerialSource: see serial_source.hpp.
-#include "hal/linux/serial_source.hpp"
+// SerialSource: see byte_source.hpp.
+#include "hal/linux/byte_source.hpp"
 
 #include <fcntl.h>
 
