@@ -30,7 +30,7 @@ TEST(CommandText, EveryCommandParses) {
       {"bias on", Op::BiasOn}, {"bias off", Op::BiasOff}, {"id 7", Op::NodeId},
       {"cal gyro", Op::CalGyro}, {"cal gyro 5", Op::CalGyro}, {"cal mag start", Op::CalMagStart},
       {"cal mag stop", Op::CalMagStop}, {"cal mag status", Op::CalMagStatus},
-      {"cal acc start", Op::CalAccStart}, {"cal acc pose", Op::CalAccPose},
+      {"cal acc start", Op::CalAccStart},
       {"cal acc stop", Op::CalAccStop}, {"cal acc status", Op::CalAccStatus},
       {"cal store", Op::CalStore}, {"cal erase", Op::CalErase}, {"cal load", Op::CalLoad},
       {"tare", Op::TareHeading}, {"tare 1 0 0 0", Op::TareQuat}, {"tare reset", Op::TareReset},
@@ -91,6 +91,7 @@ TEST(CommandText, ArgumentsAndTheirRanges) {
   EXPECT_EQ(parse("info now", c), Reason::BadArgs);
   EXPECT_EQ(parse("cal mag go", c), Reason::UnknownCommand);
   EXPECT_EQ(parse("cal mag pose", c), Reason::UnknownCommand);
+  EXPECT_EQ(parse("cal acc pose", c), Reason::UnknownCommand);  // poses are found in the stream
   EXPECT_EQ(parse("cal", c), Reason::BadArgs);
   EXPECT_EQ(parse("cal wobble", c), Reason::UnknownCommand);
   EXPECT_EQ(parse("launch", c), Reason::UnknownCommand);

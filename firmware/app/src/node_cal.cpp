@@ -9,9 +9,9 @@ bool Node::cal_busy() const { return false; }
 
 bool Node::cal_allows(proto::Op) const { return false; }
 
-bool Node::handle_cal(const proto::Command&, proto::Reply& r, TextWriter&) {
+Node::CalOutcome Node::handle_cal(const proto::Command&, proto::Reply& r, TextWriter&) {
   nack(r, proto::Reason::Unavailable, "calibration sessions not in this build");
-  return false;
+  return CalOutcome::Answered;
 }
 
 }  // namespace app

@@ -90,7 +90,8 @@ void Node::poll_commands() {
     } else if (cal_busy() && !allowed_during_calibration(c.op)) {
       nack(r, proto::Reason::Busy, "calibration running");
     } else {
-      handle(c, r);
+      reply_text_ = text;
+      if (!handle(c, r)) return;  // deferred: the calibration session answers when done
     }
     send_reply(r, text);
     return;
@@ -142,7 +143,7 @@ bool Node::allowed_during_calibration(proto::Op op) const {
   }
 }
 
-void Node::handle(const proto::Command& c, proto::Reply& r) {
+bool Node::handle(const proto::Command& c, proto::Reply& r) {
   using proto::Op;
   r.reason = proto::Reason::Ok;
   TextWriter w(r.text, proto::kMaxReplyText);
@@ -206,7 +207,7 @@ void Node::handle(const proto::Command& c, proto::Reply& r) {
     case Op::TareQuat: {
       if (!agof_.initialised()) {
         nack(r, proto::Reason::Unavailable, "filter not initialised");
-        return;
+        return true;
       }
       const marg::Quat q = agof_.orientation();
       marg::Quat target;
@@ -264,7 +265,7 @@ void Node::handle(const proto::Command& c, proto::Reply& r) {
     case Op::CalLoad: {
       if (storage_ == nullptr) {
         nack(r, proto::Reason::Unavailable, "no storage");
-        return;
+        return true;
       }
       hal::Status s = hal::Status::Ok;
       if (c.op == Op::CalStore) {
@@ -287,16 +288,20 @@ void Node::handle(const proto::Command& c, proto::Reply& r) {
       if (s != hal::Status::Ok) {
         nack(r, s == hal::Status::NotFound ? proto::Reason::Unavailable : proto::Reason::Failed,
              hal::to_string(s));
-        return;
+        return true;
       }
       break;
     }
-    default:
-      if (!handle_cal(c, r, w)) return;
+    default: {
+      const CalOutcome o = handle_cal(c, r, w);
+      if (o == CalOutcome::Deferred) return false;
+      if (o == CalOutcome::Answered) return true;
       break;
+    }
   }
   r.len = w.size() < proto::kMaxReplyText ? w.size() : proto::kMaxReplyText;
   r.text[r.len] = '\0';
+  return true;
 }
 
 }  // namespace app

@@ -33,7 +33,6 @@ constexpr OpName kOps[] = {
     {Op::CalMagStop, "cal mag stop"},
     {Op::CalMagStatus, "cal mag status"},
     {Op::CalAccStart, "cal acc start"},
-    {Op::CalAccPose, "cal acc pose"},
     {Op::CalAccStop, "cal acc stop"},
     {Op::CalAccStatus, "cal acc status"},
     {Op::CalStore, "cal store"},
@@ -113,18 +112,18 @@ bool parse_u64(const char* s, std::size_t n, std::uint64_t max, std::uint64_t& v
   return true;
 }
 
-/// Decimal number [-+]digits[.digits][e[-+]digits]; false on anything else. Result via
-/// double, then checked finite by the caller's range test.
-bool parse_real(const char* s, std::size_t n, double& v) {
+/// Decimal number [-+]digits[.digits][e[-+]digits]; false on anything else. Integer mantissa
+/// and a float power of ten: no double arithmetic (the M0 image has no FPU at all).
+bool parse_real(const char* s, std::size_t n, float& v) {
   std::size_t i = 0;
   bool neg = false;
   if (i < n && (s[i] == '-' || s[i] == '+')) neg = s[i++] == '-';
-  double m = 0.0;
+  std::int64_t m = 0;
   int digits = 0;
-  for (; i < n && s[i] >= '0' && s[i] <= '9'; ++i, ++digits) m = m * 10.0 + (s[i] - '0');
+  for (; i < n && s[i] >= '0' && s[i] <= '9'; ++i, ++digits) m = m * 10 + (s[i] - '0');
   int frac = 0;
   if (i < n && s[i] == '.') {
-    for (++i; i < n && s[i] >= '0' && s[i] <= '9'; ++i, ++digits, ++frac) m = m * 10.0 + (s[i] - '0');
+    for (++i; i < n && s[i] >= '0' && s[i] <= '9'; ++i, ++digits, ++frac) m = m * 10 + (s[i] - '0');
   }
   if (digits == 0 || digits > 18) return false;
   int e = 0;
@@ -133,12 +132,16 @@ bool parse_real(const char* s, std::size_t n, double& v) {
     bool eneg = false;
     if (i < n && (s[i] == '-' || s[i] == '+')) eneg = s[i++] == '-';
     int ed = 0;
-    for (; i < n && s[i] >= '0' && s[i] <= '9' && ed < 3; ++i, ++ed) e = e * 10 + (s[i] - '0');
+    for (; i < n && s[i] >= '0' && s[i] <= '9' && ed < 2; ++i, ++ed) e = e * 10 + (s[i] - '0');
     if (ed == 0) return false;
     if (eneg) e = -e;
   }
   if (i != n) return false;
-  v = (neg ? -m : m) * std::pow(10.0, e - frac);
+  e -= frac;
+  float x = static_cast<float>(m);
+  for (; e > 0; --e) x *= 10.0f;
+  for (; e < 0; ++e) x /= 10.0f;
+  v = neg ? -x : x;
   return true;
 }
 
@@ -222,12 +225,12 @@ Reason parse_command(const char* text, std::size_t len, Command& out) {
     if (w.is(1, "reset")) return exactly(2, Op::TareReset);
     out.op = Op::TareQuat;
     if (w.count != 5) return Reason::BadArgs;
-    double q[4] = {};
+    float q[4] = {};
     for (int k = 0; k < 4; ++k)
       if (!parse_real(w.w[k + 1], w.n[k + 1], q[k])) return Reason::BadArgs;
-    const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-    if (!(norm >= 0.5 && norm <= 1.5)) return Reason::OutOfRange;  // NaN fails too
-    for (int k = 0; k < 4; ++k) out.q[k] = static_cast<float>(q[k] / norm);
+    const float norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    if (!(norm >= 0.5f && norm <= 1.5f)) return Reason::OutOfRange;  // inf fails too
+    for (int k = 0; k < 4; ++k) out.q[k] = q[k] / norm;
     return Reason::Ok;
   }
   if (w.is(0, "cal")) {
@@ -237,10 +240,10 @@ Reason parse_command(const char* text, std::size_t len, Command& out) {
       out.u = 2000;
       if (w.count == 2) return Reason::Ok;
       if (w.count != 3) return Reason::BadArgs;
-      double s = 0.0;
+      float s = 0.0f;
       if (!parse_real(w.w[2], w.n[2], s)) return Reason::BadArgs;
-      if (!(s >= 0.5 && s <= 30.0)) return Reason::OutOfRange;
-      out.u = static_cast<std::uint32_t>(std::lround(s * 1000.0));
+      if (!(s >= 0.5f && s <= 30.0f)) return Reason::OutOfRange;
+      out.u = static_cast<std::uint32_t>(s * 1000.0f + 0.5f);
       return Reason::Ok;
     }
     if (w.is(1, "mag") || w.is(1, "acc")) {
@@ -249,7 +252,6 @@ Reason parse_command(const char* text, std::size_t len, Command& out) {
       if (w.is(2, "start")) out.op = mag ? Op::CalMagStart : Op::CalAccStart;
       else if (w.is(2, "stop")) out.op = mag ? Op::CalMagStop : Op::CalAccStop;
       else if (w.is(2, "status")) out.op = mag ? Op::CalMagStatus : Op::CalAccStatus;
-      else if (!mag && w.is(2, "pose")) out.op = Op::CalAccPose;
       else return Reason::UnknownCommand;
       return Reason::Ok;
     }

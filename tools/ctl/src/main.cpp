@@ -37,11 +37,11 @@ int usage() {
                "usage: marg-ctl (--serial PATH [--baud N] | --tcp HOST:PORT | --listen HOST:PORT)\n"
                "                [--text] [--json] [--timeout S] [--store] [--max-time S] COMMAND...\n"
                "  COMMAND     a node command: info, stream on|off, decimate N, raw on|off, bias on|off,\n"
-               "              id N, cal gyro [S], cal mag start|stop|status, cal acc start|pose|stop|status,\n"
+               "              id N, cal gyro [S], cal mag start|stop|status, cal acc start|stop|status,\n"
                "              cal store|erase|load, tare [reset | W X Y Z], time set US | time get,\n"
                "              counters, reboot (docs/protocol.md section 11)\n"
                "              guided: 'cal mag' (turn the board until the sphere is covered),\n"
-               "              'cal acc' (six faces, Enter at each), 'cal gyro [S]' (hold still)\n"
+               "              'cal acc' (six still faces), 'cal gyro [S]' (hold still)\n"
                "              '-': one command per line from stdin, on one open link\n"
                "  --serial    a tty or pty (raw 8N1 at --baud, default 115200); --tcp connects;\n"
                "              --listen waits for a node (node-sim --tcp) to connect\n"
@@ -210,22 +210,23 @@ class Ctl {
       if (!o_.json) show(r);
       return rc;
     }
-    const bool interactive = ::isatty(STDIN_FILENO);
-    for (int pose = 1; pose <= 12; ++pose) {
-      if (!o_.json) {
-        std::fprintf(stderr, "Pose %d: lay the board still on a new face (x, y, z up and down), then press Enter%s\n",
-                     pose, pose > 6 ? " (or Ctrl-D to finish)" : "");
-      }
-      if (interactive) {
-        char buf[64];
-        if (std::fgets(buf, sizeof buf, stdin) == nullptr) break;
-      }
-      rc = run("cal acc pose", r, o_.timeout_s + 5.0);
-      if (rc == 3) return rc;
+    if (!o_.json)
+      std::fprintf(stderr, "Lay the board still on each of its six faces in turn, about 2 s each\n"
+                           "(the node finds the still poses itself); press Enter to finish early.\n");
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(o_.max_time_s);
+    std::string shown_poses;
+    while (std::chrono::steady_clock::now() < end) {
+      rc = run("cal acc status", r, o_.timeout_s, o_.json);
+      if (rc != 0) break;
       const marg_ctl::ReplyText t = marg_ctl::split_reply(r.text);
-      if (t.get("done") == "1") break;
-      if (!interactive && pose >= 6) break;
+      const std::string missing = t.get("missing");
+      progress("poses " + t.get("poses", "?") + "  faces " + t.get("faces", "?") +
+               (missing.empty() || missing == "none" ? "" : "  next: one of " + missing + " up") +
+               "  (last block: " + t.get("last", "?") + ")");
+      if (t.get("ready") == "1") break;
+      if (enter_pressed(500)) break;
     }
+    end_progress();
     rc = run("cal acc stop", r, o_.timeout_s);
     if (rc != 0) return rc;
     return ask_store() ? store() : 0;

@@ -170,15 +170,18 @@ class Node {
                    const drivers::MagReading& mag);
   // The command channel (node_commands.cpp).
   void poll_commands();
-  void handle(const proto::Command& c, proto::Reply& r);
+  /// false: the reply is deferred (a calibration window answers when it is complete).
+  bool handle(const proto::Command& c, proto::Reply& r);
   void nack(proto::Reply& r, proto::Reason why, const char* text);
   void send_reply(proto::Reply& r, bool text);
   [[nodiscard]] bool allowed_during_calibration(proto::Op op) const;
   // Calibration sessions (node_cal.cpp): cal gyro / mag / acc.
   [[nodiscard]] bool cal_busy() const;
   [[nodiscard]] bool cal_allows(proto::Op op) const;
-  /// Handles a cal gyro/mag/acc op; false when it answered with a nack (r set).
-  bool handle_cal(const proto::Command& c, proto::Reply& r, TextWriter& w);
+  enum class CalOutcome : std::uint8_t { Fields, Answered, Deferred };
+  /// A cal gyro/mag/acc op: Fields (ack, its fields appended to w), Answered (r set, e.g. a
+  /// nack) or Deferred (the reply comes later).
+  CalOutcome handle_cal(const proto::Command& c, proto::Reply& r, TextWriter& w);
 
   drivers::ImuDriver& imu_;
   drivers::MagDriver& mag_;
@@ -208,6 +211,7 @@ class Node {
   std::size_t dl_pos_ = 0;
   std::size_t dl_len_ = 0;
   CommandCounters cmd_{};
+  bool reply_text_ = false;  ///< the command being handled came as a text line
   bool streaming_ = true;
   std::uint32_t decimate_ = 1;
   std::uint32_t decim_count_ = 0;

@@ -56,7 +56,7 @@ constexpr std::size_t kReasonCount = 10;
 /// What a command asks for (the text form's words; docs/protocol.md lists them).
 enum class Op : std::uint8_t {
   Info, StreamOn, StreamOff, Decimate, RawOn, RawOff, BiasOn, BiasOff, NodeId,
-  CalGyro, CalMagStart, CalMagStop, CalMagStatus, CalAccStart, CalAccPose, CalAccStop,
+  CalGyro, CalMagStart, CalMagStop, CalMagStatus, CalAccStart, CalAccStop,
   CalAccStatus, CalStore, CalErase, CalLoad, TareHeading, TareQuat, TareReset, TimeSet,
   TimeGet, Counters, Reboot,
 };

@@ -6,7 +6,8 @@
 // semihosting (SYS_EXIT_EXTENDED), so ctest can run it.
 //
 // Command line (QEMU: -semihosting-config enable=on,target=native,arg=marg,arg=MODE,...):
-//   node  REC.bin [--fault SPEC]... [--no-self-test]   node-sim's run: lines on the UART
+//   node  REC.bin [--fault SPEC]... [--no-self-test]   node-sim's run: frames on the UART TX,
+//                                                       commands read from its RX (docs/protocol.md 11)
 //   fixed REC.bin                                       fixed core over the rows (harness.hpp lines)
 //   float REC.bin                                       float core over the rows (harness.hpp lines)
 //   bench REC.bin [N]                                   instructions per update of each core
@@ -14,6 +15,7 @@
 // Exit status: 0 ok, 2 usage, 3 recording unreadable, 4 node start-up failed, 70+ a fault.
 #include <cstdint>
 #include <cstring>
+#include <new>
 
 #include "app/node.hpp"
 #include "bin_replay.hpp"
@@ -251,21 +253,23 @@ int run_node(const char* path, int argc, char** argv) {
   static drivers::Lis3mdl mag(bus, clock, drivers::lis3mdl::kAddrSa1Low);
   static sim::SimDataReady drdy(clock, lsm.data_ready_line());
   static hal::cm::board::UartSink sink;
-  static app::Node node(imu, mag, drdy, clock, sink, &storage, config);
+  // Built in place, so a `reboot` command can build it anew (RAM state gone, storage kept).
+  alignas(app::Node) static unsigned char node_mem[sizeof(app::Node)];
+  app::Node* node = new (node_mem) app::Node(imu, mag, drdy, clock, sink, &storage, config);
   static cortexm::BinReplay replay(clock, file, lsm, lis);
   sim::RegisterModel* models[2] = {&lsm, &lis};
 
   replay.prime();
   for (int i = 0; i < nfaults; ++i)
     if (!faults[i].relative) (void)models[faults[i].device]->faults().add(faults[i].fault);
-  const hal::Status st = node.start();
+  const hal::Status st = node->start();
   if (st != hal::Status::Ok) {
     sh::write0("node: start-up failed\n");
     return 4;
   }
   const std::int64_t now = clock.now_us();
   const std::int64_t t0 = now < kReplayOriginUs ? kReplayOriginUs : (now / 1000 + 1) * 1000;
-  node.set_time_origin(t0);
+  node->set_time_origin(t0);
   for (int i = 0; i < nfaults; ++i) {
     if (!faults[i].relative) continue;
     sim::Fault g = faults[i].fault;
@@ -280,16 +284,26 @@ int run_node(const char* path, int argc, char** argv) {
   sim::g_sim_ticks = 0;
   const std::uint64_t run_start = hal::cm::cycles::ticks();
   std::uint32_t steps = 0;
+  node->set_downlink(&hal::cm::board::uart_rx());  // commands on the UART's RX
+  std::uint32_t reboots = 0;
   while (!replay.done() || drdy.pending()) {
-    const hal::Status s = node.step();
+    const hal::Status s = node->step();
     (void)s;  // counted by the node
     ++steps;
+    if (node->reboot_requested()) {
+      ++reboots;
+      node->~Node();
+      node = new (node_mem) app::Node(imu, mag, drdy, clock, sink, &storage, config);
+      (void)node->start();  // a failed restart shows in the flags of what follows
+      node->set_time_origin(t0);
+      node->set_downlink(&hal::cm::board::uart_rx());
+    }
   }
   const std::uint64_t run_ticks = hal::cm::cycles::ticks() - run_start;
   const std::uint64_t fw_ticks = run_ticks > sim::g_sim_ticks ? run_ticks - sim::g_sim_ticks : 0;
   file.close();
 
-  const app::NodeCounters& c = node.counters();
+  const app::NodeCounters& c = node->counters();
   char buf[400];
   LineWriter w(buf, sizeof buf);
   w.str("node:");
@@ -302,10 +316,14 @@ int run_node(const char* path, int argc, char** argv) {
   put_counter(w, "imu_read_errors", c.imu_read_errors);
   put_counter(w, "mag_fresh", c.mag_fresh);
   put_counter(w, "mag_read_errors", c.mag_read_errors);
-  put_counter(w, "bus_errors", node.bus_errors());
+  put_counter(w, "bus_errors", node->bus_errors());
   put_counter(w, "recoveries", c.recoveries);
   put_counter(w, "recovery_failures", c.recovery_failures);
   put_counter(w, "fault_hits", lsm.faults().total_hits() + lis.faults().total_hits());
+  put_counter(w, "cmd_acks", node->command_counters().acks);
+  put_counter(w, "cmd_nacks", node->command_counters().nacks);
+  put_counter(w, "reboots", reboots);
+  put_counter(w, "rx_overflows", hal::cm::board::uart_rx_overflows());
   put_counter(w, "stack_used", hal::cm::stack_used());
   put_counter(w, "insn_per_step", steps > 0 ? hal::cm::cycles::icount_instructions(run_ticks) / steps : 0);
   put_counter(w, "insn_per_step_firmware", steps > 0 ? hal::cm::cycles::icount_instructions(fw_ticks) / steps : 0);
