@@ -11,6 +11,7 @@ MARG_DEPS=(
   python3 bsdextrautils  # tools/table1; `column` in tools/main-job
   libsystemd-dev  # sd-bus: marg-recv --ble talks to BlueZ over D-Bus
   dbus-daemon python3-dbus python3-gi  # the BLE tests: a private bus and the stand-in BlueZ
+  nlohmann-json3-dev     # calibration JSON (marg-calibrate, marg-eval --calibration)
 )
 
 marg_install_deps() {
