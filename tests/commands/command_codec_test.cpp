@@ -174,7 +174,7 @@ TEST(Downlink, EveryBadChunkIsNamed) {
   std::vector<std::uint8_t> lng(300, 0x01);  // 300 bytes before a delimiter
   lng.push_back(0);
   EXPECT_EQ(one(lng), Reason::BadLength);
-  std::string longline(200, 'a');
+  std::string longline(300, 'a');
   longline += '\n';
   EXPECT_EQ(one(std::vector<std::uint8_t>(longline.begin(), longline.end())), Reason::BadLength);
   // A good CRC over a frame of another type (a reply sent back at the node).
@@ -296,7 +296,7 @@ TEST(CommandFrame, DocumentedExampleBytes) {
   const std::vector<std::uint8_t> rwant = {0x04, 0x11, 0x01, 0x07, 0x01, 0x0D, 's', 't', 'r', 'e', 'a',
                                            'm', ' ', 'o', 'f', 'f', 0xBC, 0x57, 0x00};
   EXPECT_EQ(std::vector<std::uint8_t>(rb, rb + rn), rwant);
-  EXPECT_EQ(proto::kMaxCommandWire, 104u);
+  EXPECT_EQ(proto::kMaxCommandWire, 168u);
   EXPECT_EQ(proto::kMaxReplyWire, 249u);
 }
 

@@ -73,6 +73,8 @@ hal::Status Node::start() {
     fs.acc_range_m_s2 = imu_.acc_range_m_s2();
     fs.mag_range_uT = mag_.range_uT();
   }
+  filter_settings_ = fs;
+  session_ = CalSession::None;
   agof_ = NodeFilter(fs);  // bias starts at zero: the stored bias is removed before the filter
   seq_ = 0;
   need_delimiter_ = true;
@@ -256,6 +258,7 @@ hal::Status Node::step_sample() {
     flags |= nflag::kMagAbsent;
   }
 
+  if (imu_ok) feed_calibration(t_us, imu, mag);
   if (imu_ok) {
     if (mag.fresh) ++counters_.mag_fresh;
     else ++counters_.mag_stale;

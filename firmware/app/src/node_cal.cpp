@@ -1,17 +1,269 @@
 // The node's calibration sessions behind `cal gyro`, `cal mag ...`, `cal acc ...`
-// (docs/protocol.md section 11): bounded work per sample, the fitting code is firmware/calib's.
+// (docs/protocol.md section 11). The accumulators and fits are firmware/calib's (the same
+// code marg-calibrate runs); this file feeds them the mounted, uncalibrated board-axis
+// samples, answers status requests and applies a result. Bounded work per sample: one
+// accumulator step; a fit runs once, when the session is stopped.
+#include <cmath>
+#include <new>
+
 #include "app/node.hpp"
 #include "app/text_writer.hpp"
 
 namespace app {
+namespace {
 
-bool Node::cal_busy() const { return false; }
+calib::V3 v3(const drivers::Vec3f& v) { return calib::V3{{v.x, v.y, v.z}}; }
 
-bool Node::cal_allows(proto::Op) const { return false; }
+void put_list(TextWriter& w, const float* v, int n, int decimals) {
+  for (int i = 0; i < n; ++i) {
+    if (i > 0) w.ch(',');
+    w.fixed(v[i], decimals);
+  }
+}
 
-Node::CalOutcome Node::handle_cal(const proto::Command&, proto::Reply& r, TextWriter&) {
-  nack(r, proto::Reason::Unavailable, "calibration sessions not in this build");
-  return CalOutcome::Answered;
+/// Direction names without spaces ("+z,-x"; "none" when the mask is empty).
+void put_dirs(TextWriter& w, std::uint32_t mask) {
+  char buf[40];
+  (void)calib::direction_list(mask, buf, sizeof buf);
+  if (buf[0] == '\0') {
+    w.str("none");
+    return;
+  }
+  for (const char* p = buf; *p != '\0'; ++p)
+    if (*p != ' ') w.ch(*p);
+}
+
+/// A refusal's text into a nack (spaces kept: it is the reply's detail).
+void put_text(proto::Reply& r, const char* s) {
+  std::size_t k = 0;
+  while (s[k] != '\0' && k < proto::kMaxReplyText) {
+    r.text[k] = s[k];
+    ++k;
+  }
+  r.text[k] = '\0';
+  r.len = k;
+}
+
+}  // namespace
+
+bool Node::cal_busy() const { return session_ != CalSession::None; }
+
+bool Node::cal_allows(proto::Op op) const {
+  switch (session_) {
+    case CalSession::Mag: return op == proto::Op::CalMagStatus || op == proto::Op::CalMagStop;
+    case CalSession::Acc: return op == proto::Op::CalAccStatus || op == proto::Op::CalAccStop;
+    default: return false;  // gyro: the reply comes when the window is complete
+  }
+}
+
+void Node::apply_calibration(std::uint32_t part) {
+  if (part != 0) {  // made here (0: loaded, its own metadata kept)
+    cal_.parts |= part;
+    const std::int64_t t = node_time_us();
+    cal_.created_s = t > 0 ? static_cast<std::uint32_t>(t / 1000000) : 0u;
+    cal_state_ = CalState::Unsaved;
+  }
+  cal_since_us_ = clock_.now_us();
+  sticky_flags_ &= ~nflag::kUncalibrated;
+  // The filter starts again on the new calibration: its field reference and bias estimate
+  // were learnt on the old one (a magnetometer gate relative to the first field would
+  // otherwise reject every corrected sample).
+  agof_ = NodeFilter(filter_settings_);
+}
+
+void Node::feed_calibration(std::int64_t t_us, const drivers::ImuReading& imu, const drivers::MagReading& mag) {
+  if (session_ == CalSession::None) return;
+  const calib::V3 a = v3(cal_.mount_imu(imu.acc_m_s2));
+  const calib::V3 w = v3(cal_.mount_imu(imu.gyr_rad_s));
+  const auto t = static_cast<std::uint64_t>(t_us);
+  if (session_ == CalSession::Gyro) {
+    const calib::V3 m = v3(cal_.mount_mag(mag.field_uT));
+    if (!cal_work_.gyro.add(t, w, a, mag_up_ && mag.fresh ? &m : nullptr)) return;
+    finish_gyro();
+  } else if (session_ == CalSession::Mag) {
+    if (mag_up_ && mag.fresh) cal_work_.mag.add(v3(cal_.mount_mag(mag.field_uT)), &a);
+  } else if (session_ == CalSession::Acc) {
+    (void)cal_work_.acc.add(t, a, w);
+  }
+}
+
+void Node::finish_gyro() {
+  const calib::GyroResult g = cal_work_.gyro.result();
+  session_ = CalSession::None;
+  proto::Reply r;
+  r.node_id = config_.output.node_id;
+  r.req_id = pending_id_;
+  if (!g.ok()) {
+    r.reason = proto::Reason::Failed;
+    put_text(r, calib::to_string(g.refusal));
+    send_reply(r, pending_text_);
+    return;
+  }
+  for (int k = 0; k < 3; ++k) cal_.gyro_bias_rad_s[k] = g.bias_rad_s[k];
+  apply_calibration(Calibration::kGyro);
+  TextWriter w(r.text, proto::kMaxReplyText);
+  w.str("cal gyro bias_dps=");
+  float dps[3], sd[3];
+  for (int k = 0; k < 3; ++k) {
+    dps[k] = g.bias_rad_s[k] * 57.29577951f;
+    sd[k] = g.std_rad_s[k] * 57.29577951f;
+  }
+  put_list(w, dps, 3, 4);
+  w.str(" std_dps=");
+  put_list(w, sd, 3, 4);
+  w.str(" samples=");
+  w.u64(g.samples);
+  w.str(" s=");
+  w.fixed(g.duration_s, 2);
+  r.len = w.size() < proto::kMaxReplyText ? w.size() : proto::kMaxReplyText;
+  r.text[r.len] = '\0';
+  send_reply(r, pending_text_);
+}
+
+Node::CalOutcome Node::handle_cal(const proto::Command& c, proto::Reply& r, TextWriter& w) {
+  using proto::Op;
+  switch (c.op) {
+    case Op::CalGyro: {
+      calib::GyroSettings s;
+      s.duration_s = static_cast<float>(c.u) * 1e-3f;
+      new (&cal_work_.gyro) calib::GyroCalibrator(s);
+      session_ = CalSession::Gyro;
+      pending_id_ = r.req_id;
+      pending_text_ = reply_text_;
+      r.reason = proto::Reason::Ok;
+      return CalOutcome::Deferred;  // finish_gyro() answers when the window is complete
+    }
+    case Op::CalMagStart:
+      if (!mag_up_) {
+        nack(r, proto::Reason::Unavailable, "no magnetometer");
+        return CalOutcome::Answered;
+      }
+      new (&cal_work_.mag) calib::MagCalibrator();
+      session_ = CalSession::Mag;
+      return CalOutcome::Fields;
+    case Op::CalAccStart:
+      new (&cal_work_.acc) calib::AccCalibrator();
+      session_ = CalSession::Acc;
+      return CalOutcome::Fields;
+    case Op::CalMagStatus:
+    case Op::CalMagStop: {
+      if (session_ != CalSession::Mag) {
+        nack(r, proto::Reason::Unavailable, "no cal mag session");
+        return CalOutcome::Answered;
+      }
+      const calib::MagCalibrator& m = cal_work_.mag;
+      if (c.op == Op::CalMagStatus) {
+        const calib::MagSettings& s = m.settings();
+        const bool ready = m.points() >= s.min_points && m.coverage() >= s.min_coverage && m.missing() == 0;
+        w.str(" points="); w.u64(static_cast<std::uint64_t>(m.points()));
+        w.str(" coverage_pct="); w.u64(static_cast<std::uint64_t>(m.coverage() * 100.0f + 0.5f));
+        w.str(" missing="); put_dirs(w, m.missing());
+        w.str(" samples="); w.u64(m.samples());
+        w.str(" ready="); w.u64(ready ? 1u : 0u);
+        return CalOutcome::Fields;
+      }
+      const calib::MagResult f = m.fit();
+      session_ = CalSession::None;
+      if (!f.ok()) {
+        char buf[proto::kMaxReplyText];
+        (void)calib::describe(f, m.settings(), buf, sizeof buf);
+        nack(r, proto::Reason::Failed, buf);
+        return CalOutcome::Answered;
+      }
+      for (int k = 0; k < 3; ++k) cal_.mag_hard_iron_uT[k] = f.hard_iron_uT[k];
+      for (int k = 0; k < 9; ++k) cal_.mag_soft_iron[k] = f.soft_iron[k];
+      cal_.mag_coverage = f.coverage;
+      cal_.mag_residual_uT = f.residual_after_uT;
+      cal_.mag_field_uT = f.field_uT;
+      cal_.mag_dip_deg = f.dip_deg;
+      apply_calibration(Calibration::kMag);
+      w.str(" hard_uT="); put_list(w, f.hard_iron_uT.v, 3, 3);
+      w.str(" soft="); put_list(w, f.soft_iron, 9, 4);
+      w.str(" field_uT="); w.fixed(f.field_uT, 2);
+      w.str(" dip_deg="); w.fixed(f.dip_deg, 2);
+      w.str(" coverage_pct="); w.u64(static_cast<std::uint64_t>(f.coverage * 100.0f + 0.5f));
+      w.str(" resid_before_uT="); w.fixed(f.residual_before_uT, 3);
+      w.str(" resid_after_uT="); w.fixed(f.residual_after_uT, 3);
+      w.str(" points="); w.u64(f.points);
+      return CalOutcome::Fields;
+    }
+    case Op::CalAccStatus:
+    case Op::CalAccStop: {
+      if (session_ != CalSession::Acc) {
+        nack(r, proto::Reason::Unavailable, "no cal acc session");
+        return CalOutcome::Answered;
+      }
+      const calib::AccCalibrator& a = cal_work_.acc;
+      if (c.op == Op::CalAccStatus) {
+        const std::uint32_t all = (1u << calib::kDirections) - 1u;
+        w.str(" poses="); w.u64(static_cast<std::uint64_t>(a.poses()));
+        w.str(" faces="); put_dirs(w, a.faces());
+        w.str(" missing="); put_dirs(w, all & ~a.faces());
+        w.str(" last="); w.str(calib::to_string(a.last_check()));
+        w.str(" ready="); w.u64((a.faces() & all) == all ? 1u : 0u);
+        return CalOutcome::Fields;
+      }
+      const calib::AccResult f = a.fit();
+      session_ = CalSession::None;
+      if (!f.ok()) {
+        char buf[proto::kMaxReplyText];
+        (void)calib::describe(f, buf, sizeof buf);
+        nack(r, proto::Reason::Failed, buf);
+        return CalOutcome::Answered;
+      }
+      for (int k = 0; k < 3; ++k) {
+        cal_.acc_offset_m_s2[k] = f.offset_m_s2[k];
+        cal_.acc_scale[k] = f.scale[k];
+      }
+      apply_calibration(Calibration::kAcc);
+      w.str(" offset_m_s2="); put_list(w, f.offset_m_s2.v, 3, 4);
+      w.str(" scale="); put_list(w, f.scale.v, 3, 5);
+      w.str(" resid_before_m_s2="); w.fixed(f.residual_before_m_s2, 4);
+      w.str(" resid_after_m_s2="); w.fixed(f.residual_after_m_s2, 4);
+      w.str(" poses="); w.u64(static_cast<std::uint64_t>(f.poses));
+      return CalOutcome::Fields;
+    }
+    case Op::CalSet:
+      return set_cal(c, r);
+    default:
+      nack(r, proto::Reason::UnknownCommand, "");
+      return CalOutcome::Answered;
+  }
+}
+
+Node::CalOutcome Node::set_cal(const proto::Command& c, proto::Reply& r) {
+  using proto::CalKey;
+  const float* v = c.v;
+  float* dst = nullptr;
+  std::uint32_t part = 0;
+  std::size_t n = 3;
+  switch (c.key) {
+    case CalKey::GyroBias: dst = cal_.gyro_bias_rad_s; part = Calibration::kGyro; break;
+    case CalKey::AccOffset: dst = cal_.acc_offset_m_s2; part = Calibration::kAcc; break;
+    case CalKey::AccScale: dst = cal_.acc_scale; part = Calibration::kAcc; break;
+    case CalKey::MagHard: dst = cal_.mag_hard_iron_uT; part = Calibration::kMag; break;
+    case CalKey::MagSoft: dst = cal_.mag_soft_iron; part = Calibration::kMag; n = 9; break;
+    case CalKey::ImuMount: dst = cal_.imu_mount; part = Calibration::kMount; n = 9; break;
+    case CalKey::MagMount: dst = cal_.mag_mount; part = Calibration::kMount; n = 9; break;
+  }
+  if (c.key == CalKey::ImuMount || c.key == CalKey::MagMount) {
+    // A rotation: orthonormal rows, determinant +1 (what the record loader accepts too).
+    bool ok = true;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        const float d = v[3 * i] * v[3 * j] + v[3 * i + 1] * v[3 * j + 1] + v[3 * i + 2] * v[3 * j + 2];
+        ok = ok && std::fabs(d - (i == j ? 1.0f : 0.0f)) < 1e-3f;
+      }
+    const float det = v[0] * (v[4] * v[8] - v[5] * v[7]) - v[1] * (v[3] * v[8] - v[5] * v[6]) +
+                      v[2] * (v[3] * v[7] - v[4] * v[6]);
+    if (!ok || !(det > 0.0f)) {
+      nack(r, proto::Reason::OutOfRange, "not a rotation");
+      return CalOutcome::Answered;
+    }
+  }
+  for (std::size_t k = 0; k < n; ++k) dst[k] = v[k];
+  apply_calibration(part);
+  return CalOutcome::Fields;
 }
 
 }  // namespace app

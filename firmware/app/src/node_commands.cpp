@@ -57,7 +57,7 @@ std::uint32_t settings_digest(const marg::AgofSettings& s) {
 }
 
 void Node::poll_commands() {
-  if (downlink_ == nullptr) return;
+  if (downlink_ == nullptr || cal_holds_downlink()) return;
   if (dl_pos_ == dl_len_) {
     std::size_t n = 0;
     const hal::Status s = downlink_->read(hal::Bytes(dl_buf_, sizeof dl_buf_), n);
@@ -176,6 +176,8 @@ bool Node::handle(const proto::Command& c, proto::Reply& r) {
       key("cal");
       w.str(cal_state_ == CalState::Stored ? "stored" : cal_state_ == CalState::Unsaved ? "unsaved" : "none");
       key("cal_age_s"); w.fixed(static_cast<float>(clock_.now_us() - cal_since_us_) * 1e-6f, 1);
+      key("cal_parts"); w.u64(cal_.parts);
+      key("cal_created_s"); w.u64(cal_.created_s);
       on_off("stream", streaming_);
       key("decimate"); w.u64(decimate_);
       on_off("raw", config_.output.raw_block);
@@ -280,9 +282,8 @@ bool Node::handle(const proto::Command& c, proto::Reply& r) {
         s = load_calibration(*storage_, loaded);
         if (s == hal::Status::Ok) {
           cal_ = loaded;
+          apply_calibration(0);
           cal_state_ = CalState::Stored;
-          cal_since_us_ = clock_.now_us();
-          sticky_flags_ &= ~nflag::kUncalibrated;
         }
       }
       if (s != hal::Status::Ok) {

@@ -35,6 +35,7 @@ constexpr OpName kOps[] = {
     {Op::CalAccStart, "cal acc start"},
     {Op::CalAccStop, "cal acc stop"},
     {Op::CalAccStatus, "cal acc status"},
+    {Op::CalSet, "cal set"},
     {Op::CalStore, "cal store"},
     {Op::CalErase, "cal erase"},
     {Op::CalLoad, "cal load"},
@@ -52,7 +53,7 @@ bool is_printable(std::uint8_t b) { return b >= 0x20u && b < 0x7Fu; }
 
 /// Splits text into at most kMaxWords words (pointers into text).
 struct Words {
-  static constexpr int kMaxWords = 8;
+  static constexpr int kMaxWords = 14;
   const char* w[kMaxWords] = {};
   std::size_t n[kMaxWords] = {};
   int count = 0;
@@ -254,6 +255,37 @@ Reason parse_command(const char* text, std::size_t len, Command& out) {
       else if (w.is(2, "status")) out.op = mag ? Op::CalMagStatus : Op::CalAccStatus;
       else return Reason::UnknownCommand;
       return Reason::Ok;
+    }
+    if (w.is(1, "set")) {
+      out.op = Op::CalSet;
+      if (w.count < 3) return Reason::BadArgs;
+      struct KeyDef {
+        const char* name;
+        CalKey key;
+        int n;
+        float lo, hi;  // every value within [lo, hi]
+      };
+      static constexpr KeyDef kKeys[] = {
+          {"gyro_bias", CalKey::GyroBias, 3, -0.5f, 0.5f},     // rad/s (±28.6 °/s)
+          {"acc_offset", CalKey::AccOffset, 3, -5.0f, 5.0f},   // m/s²
+          {"acc_scale", CalKey::AccScale, 3, 0.5f, 2.0f},
+          {"mag_hard", CalKey::MagHard, 3, -1000.0f, 1000.0f}, // µT
+          {"mag_soft", CalKey::MagSoft, 9, -3.0f, 3.0f},
+          {"imu_mount", CalKey::ImuMount, 9, -1.001f, 1.001f},
+          {"mag_mount", CalKey::MagMount, 9, -1.001f, 1.001f},
+      };
+      const KeyDef* k = nullptr;
+      for (const KeyDef& d : kKeys)
+        if (w.is(2, d.name)) k = &d;
+      if (k == nullptr) return Reason::UnknownCommand;
+      out.key = k->key;
+      if (w.count != 3 + k->n) return Reason::BadArgs;
+      bool range = true;
+      for (int i = 0; i < k->n; ++i) {
+        if (!parse_real(w.w[3 + i], w.n[3 + i], out.v[i])) return Reason::BadArgs;
+        range = range && out.v[i] >= k->lo && out.v[i] <= k->hi;  // inf fails
+      }
+      return range ? Reason::Ok : Reason::OutOfRange;
     }
     if (w.is(1, "store")) return exactly(2, Op::CalStore);
     if (w.is(1, "erase")) return exactly(2, Op::CalErase);

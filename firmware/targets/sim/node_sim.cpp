@@ -9,7 +9,7 @@
 //            [--calibration BLOB] [--chip-error KEY=VALUES]... [--no-self-test] [--out OUT.csv]
 //            [--format binary|text] [--node-id N] [--raw] [--bias]
 //            [--serial PATH [--baud N] | --tcp HOST:PORT] [--speed X] [--write-timeout MS]
-//            [--commands FILE] [--replies FILE] [--storage FILE]
+//            [--commands FILE] [--replies FILE]
 // Commands (docs/protocol.md section 11) come from the link (the pty/tty or the TCP socket
 // is read too) and from a --commands script of "<seconds> <command>" lines; replies to the
 // script's commands (and any others) are printed on stderr or written to --replies.
@@ -43,7 +43,7 @@ int usage() {
                "               start (absent: blank), rewritten whole (tmp + rename) after every write\n"
                "                [--format binary|text] [--node-id N] [--raw] [--bias]\n"
                "                [--serial PATH [--baud N] | --tcp HOST:PORT] [--speed X] [--write-timeout MS]\n"
-               "                [--commands FILE] [--replies FILE] [--storage FILE]\n"
+               "                [--commands FILE] [--replies FILE]\n"
                "  --out        t,qw,qx,qy,qz of every sample sent once the filter is initialised\n"
                "  --format     the node's output: binary frames (default) or text lines\n"
                "  --node-id    node id in the frames (default 1); --raw / --bias add those blocks\n"
@@ -54,7 +54,6 @@ int usage() {
                "  --commands   a script of '<seconds> <command>' lines (seconds into the recording) sent to\n"
                "               the node's command channel, as frames (binary) or lines (--format text)\n"
                "  --replies    write '<seconds> <reply line>' per reply there (default: stderr)\n"
-               "  --storage    the node's storage as a file: loaded at start, written back at the end\n"
                "  (--out or a link is required)\n"
                "  SPEC := DEVICE:KIND[@key=value,...]\n"
                "    DEVICE lsm6dsox|lis3mdl (chip set lsm6dsox+lis3mdl), icm20948|ak09916 (icm20948)\n"
@@ -69,12 +68,8 @@ int usage() {
 }  // namespace
 
 int main(int argc, char** argv) {
-<<<<<<< HEAD
-  std::string recording, out_path, chips = "lsm6dsox+lis3mdl", cal_path, serial_path, tcp_addr;
-  std::string commands_path, replies_path, storage_path;
-=======
   std::string recording, out_path, chips = "lsm6dsox+lis3mdl", cal_path, serial_path, tcp_addr, storage_path;
->>>>>>> wt-calib
+  std::string commands_path, replies_path;
   unsigned long baud = 115200, write_timeout_ms = 5000;
   double speed = 0.0;
   std::vector<sim::FaultSpec> faults;
@@ -111,7 +106,6 @@ int main(int argc, char** argv) {
     else if (a == "--tcp") { if (!value(tcp_addr)) return usage(); }
     else if (a == "--commands") { if (!value(commands_path)) return usage(); }
     else if (a == "--replies") { if (!value(replies_path)) return usage(); }
-    else if (a == "--storage") { if (!value(storage_path)) return usage(); }
     else if (a == "--write-timeout") { if (!value(v) || !parse_ul(v, 600000, write_timeout_ms)) return usage(); }
     else if (a == "--speed") {
       if (!value(v)) return usage();
@@ -188,7 +182,6 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "node-sim: cannot read calibration '%s'\n", cal_path.c_str());
     return 1;
   }
-  if (!storage_path.empty()) (void)rig.storage.load_file(storage_path);  // absent: blank
   // The link (optional): where the node's own byte stream goes besides the decoded --out.
   hal::lnx::RealSys sys;
   std::unique_ptr<hal::lnx::SerialSink> serial;
@@ -250,14 +243,6 @@ int main(int argc, char** argv) {
     std::fprintf(replies, "%.6f %s", static_cast<double>(r.t_us) * 1e-6, line);
   }
   if (replies != stderr) write_ok = std::fclose(replies) == 0;
-  if (!storage_path.empty()) {
-    std::FILE* sf = std::fopen(storage_path.c_str(), "wb");
-    const std::vector<std::uint8_t>& b = rig.storage.bytes();
-    const bool sok = sf != nullptr && std::fwrite(b.data(), 1, b.size(), sf) == b.size();
-    if (sf == nullptr || std::fclose(sf) != 0 || !sok) {
-      std::fprintf(stderr, "node-sim: cannot write storage '%s'\n", storage_path.c_str());
-      write_ok = false;
-    }
   }
 
   std::size_t written = 0;

@@ -34,8 +34,10 @@ extern "C" void EXTI0_IRQHandler() {
   }
 }
 extern "C" void SysTick_Handler() { g_ms = g_ms + 1; }
+extern "C" void USART1_IRQHandler();  // usart_flash.cpp: RX into the downlink ring
 
-// Device vectors after the 16 core ones: EXTI0 at position 6, the rest to the default handler.
+// Device vectors after the 16 core ones: EXTI0 at position 6, USART1 at 37, the rest to the
+// default handler.
 namespace {
 using Vector = void (*)();
 struct IrqTable {
@@ -45,6 +47,7 @@ constexpr IrqTable make_table() {
   IrqTable t{};
   for (auto& e : t.v) e = marg_default_handler;
   t.v[f411::irq::kExti0] = EXTI0_IRQHandler;
+  t.v[f411::irq::kUsart1] = USART1_IRQHandler;
   return t;
 }
 }  // namespace

@@ -7,6 +7,7 @@
 #include <cstdint>
 
 #include "hal/byte_sink.hpp"
+#include "hal/byte_source.hpp"
 #include "hal/clock.hpp"
 #include "hal/data_ready.hpp"
 #include "hal/i2c.hpp"
@@ -45,8 +46,8 @@ class I2c1 final : public hal::I2c {
   std::uint32_t recoveries_ = 0;
 };
 
-/// USART1 TX on PA9 (RX PA10 unused), 8N1; a write that cannot drain within the timeout
-/// returns Timeout (the node counts it).
+/// USART1 TX on PA9, RX on PA10, 8N1; a write that cannot drain within the timeout returns
+/// Timeout (the node counts it). init() also enables the RX interrupt: usart1_rx().
 class Usart1Sink final : public hal::ByteSink {
  public:
   Usart1Sink(hal::Clock& clock, std::uint32_t baud) : clock_(clock), baud_(baud) {}
@@ -57,6 +58,13 @@ class Usart1Sink final : public hal::ByteSink {
   hal::Clock& clock_;
   std::uint32_t baud_;
 };
+
+/// USART1's receiver: the RXNE interrupt puts each byte into a 256-byte ring (the command
+/// downlink, docs/protocol.md section 11); bytes lost to a full ring or a hardware overrun
+/// are counted (the node then also sees a damaged command and answers it with a nack).
+[[nodiscard]] hal::ByteSource& usart1_rx();
+[[nodiscard]] std::uint32_t usart1_rx_lost();
+void usart1_rx_byte(std::uint8_t b, bool overrun);  ///< from the USART1 interrupt
 
 /// LSM6DSOX INT1 on PB0 → EXTI0, rising edge; the ISR stamps the edge with the clock.
 class ExtiDataReady final : public hal::DataReady {

@@ -99,8 +99,11 @@ constexpr std::uint32_t kUsart1 = 0x40011000u;
 constexpr std::uint32_t kSr = 0x00u;   ///< TC b6, TXE b7
 constexpr std::uint32_t kDr = 0x04u;
 constexpr std::uint32_t kBrr = 0x08u;  ///< DIV_Mantissa[15:4], DIV_Fraction[3:0] (oversampling 16)
-constexpr std::uint32_t kCr1 = 0x0Cu;  ///< RE b2, TE b3, UE b13
+constexpr std::uint32_t kCr1 = 0x0Cu;  ///< RE b2, TE b3, RXNEIE b5, UE b13
 constexpr std::uint32_t kSrTxe = 1u << 7;
+constexpr std::uint32_t kSrRxne = 1u << 5;  ///< RXNE: a byte in DR
+constexpr std::uint32_t kSrOre = 1u << 3;   ///< ORE: a byte was lost (cleared by reading SR then DR)
+constexpr std::uint32_t kCr1Rxneie = 1u << 5;
 constexpr std::uint32_t kSrTc = 1u << 6;
 }  // namespace usart
 

@@ -3,6 +3,7 @@
 
 #include "board.hpp"
 #include "hal/cortexm/mmio.hpp"
+#include "hal/cortexm/rx_ring.hpp"
 #include "regs.hpp"
 
 using hal::cm::rd;
@@ -15,13 +16,23 @@ namespace f411 {
 // --- USART1 ---------------------------------------------------------------------------------
 namespace {
 constexpr std::uint32_t kU = usart::kUsart1;
+hal::cm::RxRing<256> g_rx;
+std::uint32_t g_rx_overruns = 0;
+}  // namespace
+
+hal::ByteSource& usart1_rx() { return g_rx; }
+std::uint32_t usart1_rx_lost() { return g_rx.overflows() + g_rx_overruns; }
+void usart1_rx_byte(std::uint8_t b, bool overrun) {
+  if (overrun) ++g_rx_overruns;  // the byte before this one was lost in the USART
+  g_rx.push(b);
 }
 
 void Usart1Sink::init() {
   // Oversampling by 16: USARTDIV = f_APB2 / (16 · baud), mantissa.fraction in 12.4 bits;
   // rounding f/baud to an integer gives exactly that encoding.
   wr(kU + usart::kBrr, (kApb2Hz + baud_ / 2u) / baud_);
-  wr(kU + usart::kCr1, (1u << 13) | (1u << 3) | (1u << 2));  // UE, TE, RE; 8N1
+  wr(kU + usart::kCr1, (1u << 13) | (1u << 3) | (1u << 2) | usart::kCr1Rxneie);  // UE, TE, RE, RXNEIE; 8N1
+  hal::cm::nvic_enable(irq::kUsart1);
 }
 
 hal::Status Usart1Sink::write(hal::ConstBytes data) {
@@ -106,3 +117,12 @@ hal::Status FlashStorage::write(std::size_t offset, hal::ConstBytes data) {
 }
 
 }  // namespace f411
+
+extern "C" void USART1_IRQHandler() {
+  const std::uint32_t u = f411::usart::kUsart1;
+  const std::uint32_t sr = rd(u + f411::usart::kSr);
+  if ((sr & (f411::usart::kSrRxne | f411::usart::kSrOre)) != 0u) {
+    const auto b = static_cast<std::uint8_t>(rd(u + f411::usart::kDr));  // SR then DR clears ORE
+    f411::usart1_rx_byte(b, (sr & f411::usart::kSrOre) != 0u);
+  }
+}

@@ -3,7 +3,7 @@
 // progress; --json for scripts.
 //
 //   marg-ctl (--serial PATH [--baud N] | --tcp HOST:PORT | --listen HOST:PORT)
-//            [--text] [--json] [--timeout S] [--store] [--max-time S] COMMAND...
+//            [--text] [--json] [--timeout S] [--store] [--max-time S] (COMMAND... | --send CAL.json)
 //   COMMAND: any node command ("info", "decimate 4", "cal mag status", ...), or a guided
 //   flow: "cal mag" (turn the board until covered), "cal acc" (six faces), "cal gyro [S]";
 //   "-" reads one command per line from stdin (the link stays open between them).
@@ -20,11 +20,12 @@
 #include <vector>
 
 #include "marg_ctl/client.hpp"
+#include "marg_ctl/send.hpp"
 
 namespace {
 
 struct Options {
-  std::string serial, tcp, listen;
+  std::string serial, tcp, listen, send;
   unsigned baud = 115200;
   bool text = false, json = false, store = false;
   double timeout_s = 5.0;
@@ -35,7 +36,7 @@ struct Options {
 int usage() {
   std::fprintf(stderr,
                "usage: marg-ctl (--serial PATH [--baud N] | --tcp HOST:PORT | --listen HOST:PORT)\n"
-               "                [--text] [--json] [--timeout S] [--store] [--max-time S] COMMAND...\n"
+               "                [--text] [--json] [--timeout S] [--store] [--max-time S] (COMMAND... | --send CAL.json)\n"
                "  COMMAND     a node command: info, stream on|off, decimate N, raw on|off, bias on|off,\n"
                "              id N, cal gyro [S], cal mag start|stop|status, cal acc start|stop|status,\n"
                "              cal store|erase|load, tare [reset | W X Y Z], time set US | time get,\n"
@@ -45,6 +46,8 @@ int usage() {
                "              '-': one command per line from stdin, on one open link\n"
                "  --serial    a tty or pty (raw 8N1 at --baud, default 115200); --tcp connects;\n"
                "              --listen waits for a node (node-sim --tcp) to connect\n"
+               "  --send      load a calibration file (marg-calibrate --out; docs/calibration.md) into the\n"
+               "              node with 'cal set' commands, its parts with status ok; --store keeps it\n"
                "  --text      send text lines instead of command frames\n"
                "  --json      one JSON object per reply on stdout\n"
                "  --timeout   seconds to wait for a reply (default 5)\n"
@@ -73,6 +76,7 @@ bool parse_args(int argc, char** argv, Options& o) {
     if (a == "--serial") { if (!value(o.serial)) return false; }
     else if (a == "--tcp") { if (!value(o.tcp)) return false; }
     else if (a == "--listen") { if (!value(o.listen)) return false; }
+    else if (a == "--send") { if (!value(o.send)) return false; }
     else if (a == "--baud") {
       if (!number(d)) return false;
       o.baud = static_cast<unsigned>(d);
@@ -85,7 +89,7 @@ bool parse_args(int argc, char** argv, Options& o) {
     else { o.words.push_back(a); }
   }
   const int links = !o.serial.empty() + !o.tcp.empty() + !o.listen.empty();
-  return links == 1 && !o.words.empty();
+  return links == 1 && (o.words.empty() != o.send.empty());
 }
 
 std::string join(const std::vector<std::string>& w) {
@@ -254,6 +258,20 @@ int main(int argc, char** argv) {
     return 3;
   }
   Ctl ctl(client, o);
+  if (!o.send.empty()) {
+    std::vector<std::string> cmds;
+    if (!marg_ctl::calibration_commands(o.send, cmds, err)) {
+      std::fprintf(stderr, "marg-ctl: --send %s\n", err.c_str());
+      return 2;
+    }
+    if (o.store) cmds.push_back("cal store");
+    for (const std::string& c : cmds) {
+      proto::Reply r;
+      const int rc = ctl.run(c, r, o.timeout_s);
+      if (rc != 0) return rc;  // the first refusal stops: the node keeps what was set so far
+    }
+    return 0;
+  }
   if (o.words.size() == 1 && o.words[0] == "-") {
     // A session: every line a command; 1 if any was refused, 3 at the first link failure.
     int worst = 0;

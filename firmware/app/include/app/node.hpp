@@ -9,6 +9,9 @@
 #include <cstdint>
 
 #include "app/calibration.hpp"
+#include "calib/acc.hpp"
+#include "calib/gyro.hpp"
+#include "calib/mag.hpp"
 #include "drivers/sensor.hpp"
 #include "hal/byte_sink.hpp"
 #include "hal/byte_source.hpp"
@@ -182,6 +185,14 @@ class Node {
   /// A cal gyro/mag/acc op: Fields (ack, its fields appended to w), Answered (r set, e.g. a
   /// nack) or Deferred (the reply comes later).
   CalOutcome handle_cal(const proto::Command& c, proto::Reply& r, TextWriter& w);
+  /// `cal set KEY V...`: a calibration part from the PC (marg-ctl --send).
+  CalOutcome set_cal(const proto::Command& c, proto::Reply& r);
+  /// While a gyro window runs the downlink waits in its buffer (the reply comes first).
+  [[nodiscard]] bool cal_holds_downlink() const { return session_ == CalSession::Gyro; }
+  void feed_calibration(std::int64_t t_us, const drivers::ImuReading& imu, const drivers::MagReading& mag);
+  void finish_gyro();
+  /// A new calibration part is in use: state, time, and the filter started again on it.
+  void apply_calibration(std::uint32_t part);
 
   drivers::ImuDriver& imu_;
   drivers::MagDriver& mag_;
@@ -220,6 +231,19 @@ class Node {
   marg::Quat tare_ = marg::quat_identity<float>();  ///< earth-frame rotation applied to q
   bool reboot_ = false;
   CalState cal_state_ = CalState::None;
+  marg::AgofSettings filter_settings_{};  ///< what start() gave the filter (a new calibration restarts it)
+  enum class CalSession : std::uint8_t { None, Gyro, Mag, Acc };
+  CalSession session_ = CalSession::None;
+  /// One calibration session at a time: its accumulator (the largest, the magnetometer's
+  /// bins, is ~1.7 KiB) shares this space.
+  union CalWork {
+    CalWork() : gyro() {}
+    calib::GyroCalibrator gyro;
+    calib::MagCalibrator mag;
+    calib::AccCalibrator acc;
+  } cal_work_;
+  std::uint16_t pending_id_ = 0;  ///< the deferred `cal gyro` reply's request id
+  bool pending_text_ = false;
   std::int64_t cal_since_us_ = 0;  ///< node clock when the calibration in use was loaded or made
 };
 

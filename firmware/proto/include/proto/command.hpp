@@ -27,7 +27,7 @@ constexpr std::uint8_t kReply = 0x11;    ///< node → host
 
 constexpr std::size_t kCommandHeader = 4;   ///< type, 0, req_id
 constexpr std::size_t kReplyHeader = 5;     ///< type, node_id, req_id, reason
-constexpr std::size_t kMaxCommandText = 96; ///< longest command text (frame or line)
+constexpr std::size_t kMaxCommandText = 160; ///< longest command text (frame or line)
 constexpr std::size_t kMaxReplyText = 240;  ///< longest reply text (one COBS block)
 /// Longest command frame on the wire (COBS, delimiter included).
 constexpr std::size_t kMaxCommandWire = cobs_max_encoded(kCommandHeader + kMaxCommandText + 2) + 1;
@@ -57,14 +57,19 @@ constexpr std::size_t kReasonCount = 10;
 enum class Op : std::uint8_t {
   Info, StreamOn, StreamOff, Decimate, RawOn, RawOff, BiasOn, BiasOff, NodeId,
   CalGyro, CalMagStart, CalMagStop, CalMagStatus, CalAccStart, CalAccStop,
-  CalAccStatus, CalStore, CalErase, CalLoad, TareHeading, TareQuat, TareReset, TimeSet,
+  CalAccStatus, CalSet, CalStore, CalErase, CalLoad, TareHeading, TareQuat, TareReset, TimeSet,
   TimeGet, Counters, Reboot,
 };
 /// Canonical text of an op ("cal mag start"); the ack's text starts with it.
 [[nodiscard]] const char* op_name(Op op);
 
+/// What `cal set KEY ...` sets (values in the record's units; docs/protocol.md section 11).
+enum class CalKey : std::uint8_t { GyroBias, AccOffset, AccScale, MagHard, MagSoft, ImuMount, MagMount };
+
 struct Command {
   Op op = Op::Info;
+  CalKey key = CalKey::GyroBias;    ///< cal set
+  float v[9] = {};                  ///< cal set values (3 or 9, row-major)
   std::uint32_t u = 0;              ///< decimate N, id N, cal gyro duration (ms)
   std::int64_t t_us = 0;            ///< time set
   float q[4] = {1.0f, 0.0f, 0.0f, 0.0f};  ///< tare w x y z (normalised)

@@ -1,11 +1,13 @@
 // The firmware on the STM32F411 "Black Pill" with an LSM6DSOX + LIS3MDL pair on I2C1: the
 // same node application as every other world, on hal/cortexm/stm32f411's backends. Output:
 // the node's stream (binary frames by default, docs/protocol.md) on USART1 at 460800 baud
-// to a USB-serial adapter or a Bluetooth SPP module. Wiring: hal/cortexm/README.md.
+// to a USB-serial adapter or a Bluetooth SPP module; commands (docs/protocol.md section 11)
+// on USART1's RX. Wiring: hal/cortexm/README.md.
 #include "app/node.hpp"
 #include "board.hpp"
 #include "drivers/lis3mdl.hpp"
 #include "drivers/lsm6dsox.hpp"
+#include "hal/cortexm/mmio.hpp"
 
 namespace {
 constexpr std::uint32_t kBaud = 460800;  // 285 Hz × ~31-byte frames ≈ 89 kbit/s on the wire
@@ -28,8 +30,15 @@ int main() {
 
   // No accelerometer/gyro: try again every second (a loose connector, a board powered late).
   while (node.start() != hal::Status::Ok) clock.sleep_us(1000000);
+  node.set_downlink(&f411::usart1_rx());
   for (;;) {
     const hal::Status s = node.step();
     (void)s;  // every outcome is counted by the node and flagged in the stream
+    if (node.reboot_requested()) {
+      clock.sleep_us(2000);  // the ack's last bytes leave the UART first
+      hal::cm::wr(hal::cm::scs::kScbAircr, 0x05FA0004u);  // VECTKEY | SYSRESETREQ
+      for (;;) {
+      }
+    }
   }
 }
