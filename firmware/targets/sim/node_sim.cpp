@@ -243,7 +243,6 @@ int main(int argc, char** argv) {
     std::fprintf(replies, "%.6f %s", static_cast<double>(r.t_us) * 1e-6, line);
   }
   if (replies != stderr) write_ok = std::fclose(replies) == 0;
-  }
 
   std::size_t written = 0;
   if (!out_path.empty()) {
