@@ -10,3 +10,25 @@ gtest_discover_tests(test_commands DISCOVERY_TIMEOUT 60 PROPERTIES LABELS comman
 add_test(NAME commands_e2e_pty COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e_pty_commands.sh)
 set_tests_properties(commands_e2e_pty PROPERTIES LABELS "commands;e2e" TIMEOUT 120
   ENVIRONMENT "NODE_SIM=$<TARGET_FILE:node-sim>;MARG_CTL=$<TARGET_FILE:marg-ctl>;RECORDING=${CMAKE_SOURCE_DIR}/tests/data/broad_01_first70s.csv.gz")
+
+# The guided calibration through the node's commands on chips with known errors (the checks
+# are in check_calibration.py).
+add_test(NAME commands_e2e_calibration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e_calibration.sh)
+set_tests_properties(commands_e2e_calibration PROPERTIES LABELS "commands;calib" TIMEOUT 300
+  ENVIRONMENT "NODE_SIM=$<TARGET_FILE:node-sim>;MARG_SCENARIO=$<TARGET_FILE:marg-scenario>;MARG_EVAL=$<TARGET_FILE:marg-eval>")
+
+# Through the QEMU image's UART RX (needs the qemu fixtures of tests/qemu: the arm images and
+# the binary recordings).
+# (tests/qemu is configured after this folder: the same tool checks and default tree here.)
+find_program(MARG_ARM_CXX arm-none-eabi-g++)
+find_program(MARG_QEMU_ARM qemu-system-arm)
+if(MARG_ARM_CXX AND MARG_QEMU_ARM)
+  set(_arm_dir ${CMAKE_SOURCE_DIR}/build/arm)
+  if(DEFINED MARG_ARM_BUILD_DIR)
+    set(_arm_dir ${MARG_ARM_BUILD_DIR})
+  endif()
+  add_test(NAME commands_qemu_uart_rx COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/qemu_commands.sh)
+  set_tests_properties(commands_qemu_uart_rx PROPERTIES LABELS "commands;qemu" TIMEOUT 180
+    FIXTURES_REQUIRED "qemu_images;qemu_data"
+    ENVIRONMENT "MARG_ARM_BUILD_DIR=${_arm_dir};MARG_QEMU_WORK=${CMAKE_BINARY_DIR}/tests/qemu/work")
+endif()

@@ -97,7 +97,28 @@ TEST(CommandText, ArgumentsAndTheirRanges) {
   EXPECT_EQ(parse("launch", c), Reason::UnknownCommand);
   EXPECT_EQ(parse("", c), Reason::UnknownCommand);
   EXPECT_EQ(parse("info\x01", c), Reason::BadArgs);
-  EXPECT_EQ(parse("a b c d e f g h i", c), Reason::BadArgs);
+  EXPECT_EQ(parse("a b c d e f g h i j k l m n o", c), Reason::BadArgs);  // 15 words
+}
+
+TEST(CommandText, CalSetKeysCountsAndRanges) {
+  proto::Command c;
+  ASSERT_EQ(parse("cal set gyro_bias 0.1 -0.2 0.05", c), Reason::Ok);
+  EXPECT_EQ(c.op, Op::CalSet);
+  EXPECT_EQ(c.key, proto::CalKey::GyroBias);
+  EXPECT_FLOAT_EQ(c.v[1], -0.2f);
+  ASSERT_EQ(parse("cal set mag_soft 1.01 0.02 -0.03 0.02 0.98 0.01 -0.03 0.01 1.0", c), Reason::Ok);
+  EXPECT_EQ(c.key, proto::CalKey::MagSoft);
+  EXPECT_FLOAT_EQ(c.v[8], 1.0f);
+  EXPECT_EQ(parse("cal set mag_hard 25 -40 15", c), Reason::Ok);
+  EXPECT_EQ(parse("cal set imu_mount 0 -1 0 1 0 0 0 0 1", c), Reason::Ok);
+  EXPECT_EQ(parse("cal set gyro_bias 0.6 0 0", c), Reason::OutOfRange);
+  EXPECT_EQ(parse("cal set acc_scale 1 1 0.4", c), Reason::OutOfRange);
+  EXPECT_EQ(parse("cal set mag_hard 1e9 0 0", c), Reason::OutOfRange);
+  EXPECT_EQ(parse("cal set mag_hard 1 2", c), Reason::BadArgs);
+  EXPECT_EQ(parse("cal set mag_soft 1 0 0 0 1 0 0 0", c), Reason::BadArgs);
+  EXPECT_EQ(parse("cal set gyro_bias x 0 0", c), Reason::BadArgs);
+  EXPECT_EQ(parse("cal set colour 1 2 3", c), Reason::UnknownCommand);
+  EXPECT_EQ(parse("cal set", c), Reason::BadArgs);
 }
 
 std::vector<std::uint8_t> command_frame(std::uint16_t id, const std::string& text) {

@@ -52,19 +52,15 @@ for k in cal uncal clean; do
   "$MARG_EVAL" --estimate "$T/est_$k.csv" --recording "$T/test.csv.gz" --csv 2>/dev/null | grep '^mean,' > "$T/score_$k.csv"
 done
 
-# A half-covered tumble: only the first three turns about x (the field never along ±z... of
-# the board's z half), refused by name.
-cat > "$T/half.spec" <<'SPEC'
-description half of the calibration tumble
-start 0 0 0
-hold 2
-turn 3 x 360
-turn 1 y 30
-turn 3 x 360
-hold 2
-SPEC
+# A half-covered tumble: the first half of the scenario's (full turns about x, stepping 30°
+# about y), so the board's x axis never points along the field: refused, naming -x / +x.
+{
+  printf 'description the first half of the calibration tumble\nstart 0 0 0\nhold 2\n'
+  for i in 1 2 3 4 5 6; do printf 'turn 3 x 360\nturn 1 y 30\n'; done
+  printf 'hold 2\n'
+} > "$T/half.spec"
 "$MARG_SCENARIO" --spec "$T/half.spec" --seed 1 --errors off --out "$T/half.csv.gz" 2>>"$T/scenario.err"
-printf '0.5 cal mag start\n10.5 cal mag status\n10.6 cal mag stop\n' > "$T/half.cmds"
+printf '0.5 cal mag start\n27.0 cal mag status\n27.1 cal mag stop\n' > "$T/half.cmds"
 "$NODE_SIM" --recording "$T/half.csv.gz" "${ERRORS[@]}" --commands "$T/half.cmds" --replies "$T/half.replies" \
   --out "$T/half_run.csv" 2>"$T/half.err" || fail "node-sim (half tumble)"
 cat "$T/half.replies"

@@ -70,8 +70,10 @@ check_session() {  # FILE: the replies to $COMMANDS, in order
   expect_reply "$f" 26 '^ok [0-9]+ reboot$'
   expect_reply "$f" 27 '^ok [0-9]+ info version=.* cal=none'
 }
-GYRO_REPLY=${GYRO_REPLY:-'^(ok|nack) [0-9]+ '}
-MAG_STATUS_REPLY=${MAG_STATUS_REPLY:-'^(ok|nack) [0-9]+ '}
+# The gyro window falls in BROAD's still start (or, on a slow machine, later: then refused).
+GYRO_REPLY='^(ok [0-9]+ cal gyro bias_dps=[-0-9.]+,[-0-9.]+,[-0-9.]+ |nack [0-9]+ failed )'
+MAG_STATUS_REPLY='^nack [0-9]+ unavailable no cal mag session$'
+
 
 start_socat
 for form in binary text; do

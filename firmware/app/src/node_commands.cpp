@@ -58,17 +58,19 @@ std::uint32_t settings_digest(const marg::AgofSettings& s) {
 
 void Node::poll_commands() {
   if (downlink_ == nullptr || cal_holds_downlink()) return;
-  if (dl_pos_ == dl_len_) {
+  // One byte at a time, at most kDownlinkBytesPerStep, and at most one event per sample:
+  // what follows an event stays in the byte source (a reboot then loses nothing unread).
+  for (std::size_t i = 0; i < kDownlinkBytesPerStep; ++i) {
+    std::uint8_t byte = 0;
     std::size_t n = 0;
-    const hal::Status s = downlink_->read(hal::Bytes(dl_buf_, sizeof dl_buf_), n);
-    if (s != hal::Status::Ok) ++cmd_.source_errors;
-    dl_pos_ = 0;
-    dl_len_ = s == hal::Status::Ok && n <= sizeof dl_buf_ ? n : 0;
-    cmd_.bytes += static_cast<std::uint32_t>(dl_len_);
-  }
-  // At most one event per sample; bytes after it wait for the next sample.
-  while (dl_pos_ < dl_len_) {
-    const proto::DownlinkReader::Event e = reader_.push(dl_buf_[dl_pos_++]);
+    const hal::Status s = downlink_->read(hal::Bytes(&byte, 1), n);
+    if (s != hal::Status::Ok) {
+      ++cmd_.source_errors;
+      return;
+    }
+    if (n == 0) return;
+    ++cmd_.bytes;
+    const proto::DownlinkReader::Event e = reader_.push(byte);
     if (e == proto::DownlinkReader::Event::None) continue;
     proto::Reply r;
     r.node_id = config_.output.node_id;
@@ -78,7 +80,7 @@ void Node::poll_commands() {
       r.req_id = 0;  // a bad chunk's id cannot be trusted
       // A chunk that looked like a line answers as a line; anything else as a frame.
       nack(r, reader_.bad(), "");
-      send_reply(r, false);
+      send_reply(r, reader_.bad_line());
       return;
     }
     if (text) ++cmd_.lines;

@@ -432,6 +432,7 @@ DownlinkReader::Event DownlinkReader::push(std::uint8_t b) {
 
 DownlinkReader::Event DownlinkReader::end_line() {
   req_id_ = 0;
+  bad_line_ = true;
   text_len_ = 0;
   text_[0] = '\0';
   if (len_ == 0 && !overflow_) {
@@ -471,6 +472,7 @@ DownlinkReader::Event DownlinkReader::end_line() {
 
 DownlinkReader::Event DownlinkReader::end_frame() {
   req_id_ = 0;
+  bad_line_ = false;
   text_len_ = 0;
   text_[0] = '\0';
   if (len_ == 0 && !overflow_) {

@@ -23,7 +23,7 @@ set(MARG_CM_FP_CONTRACT off CACHE STRING "-ffp-contract= for the Cortex-M images
 set(MARG_CM_COMMON_FLAGS
   -ffunction-sections -fdata-sections -fno-exceptions -fno-rtti -fno-threadsafe-statics
   -fno-unwind-tables -fno-asynchronous-unwind-tables -ffp-contract=${MARG_CM_FP_CONTRACT} -fno-math-errno
-  -DEIGEN_NO_MALLOC -DEIGEN_NO_IO -DMARG_CORTEXM=1)
+  -DEIGEN_NO_MALLOC -DEIGEN_NO_IO -DMARG_CORTEXM=1 -DMARG_FIRMWARE_VERSION=\"${PROJECT_VERSION}\")
 set(MARG_CM_CPU_m4f -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard)
 set(MARG_CM_CPU_m3 -mcpu=cortex-m3 -mthumb -mfloat-abi=soft)
 set(MARG_CM_CPU_m0 -mcpu=cortex-m0 -mthumb -mfloat-abi=soft)

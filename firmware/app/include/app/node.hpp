@@ -218,9 +218,6 @@ class Node {
   // Command channel state (survives start(): a reboot resets it by constructing anew).
   hal::ByteSource* downlink_ = nullptr;
   proto::DownlinkReader reader_{};
-  std::uint8_t dl_buf_[kDownlinkBytesPerStep] = {};
-  std::size_t dl_pos_ = 0;
-  std::size_t dl_len_ = 0;
   CommandCounters cmd_{};
   bool reply_text_ = false;  ///< the command being handled came as a text line
   bool streaming_ = true;

@@ -124,6 +124,8 @@ class DownlinkReader {
   [[nodiscard]] const char* text() const { return text_; }
   [[nodiscard]] std::size_t text_len() const { return text_len_; }
   [[nodiscard]] Reason bad() const { return bad_; }
+  /// The bad chunk ended as a line ('\n'), not at a frame delimiter: answer it as a line.
+  [[nodiscard]] bool bad_line() const { return bad_line_; }
 
  private:
   Event end_frame();
@@ -136,6 +138,7 @@ class DownlinkReader {
   bool printable_ = true;  ///< every byte so far is printable ASCII
   std::uint16_t req_id_ = 0;
   Reason bad_ = Reason::Ok;
+  bool bad_line_ = false;
   char text_[kMaxCommandText + 1] = {};
   std::size_t text_len_ = 0;
 };
