@@ -2,6 +2,7 @@
 #include "hal/linux/byte_source.hpp"
 
 #include <fcntl.h>
+#include <poll.h>
 
 #include <cerrno>
 
@@ -22,6 +23,12 @@ Status SerialSource::read(Bytes out, std::size_t& n) {
   n = 0;
   if (fd_ < 0) return Status::InvalidArg;
   if (eof_ || out.empty()) return Status::Ok;
+  // Poll first: the fd may be in blocking mode (a socket someone else opened), and a read
+  // here must never wait.
+  pollfd p{fd_, POLLIN, 0};
+  const int ready = sys_.poll(&p, 1, 0);
+  if (ready == 0) return Status::Ok;
+  if (ready < 0) return sys_.last_errno() == EINTR ? Status::Ok : Status::IoError;
   for (;;) {
     const ssize_t r = sys_.read(fd_, out.data(), out.size());
     if (r > 0) {
@@ -34,7 +41,7 @@ Status SerialSource::read(Bytes out, std::size_t& n) {
     }
     const int err = sys_.last_errno();
     if (err == EINTR) continue;
-    if (err == EAGAIN || err == EWOULDBLOCK) return Status::Ok;
+    if (err == EAGAIN || err == EWOULDBLOCK) return Status::Ok;  // (a spurious wake-up)
     if (err == EIO) {
       eof_ = true;  // a pty whose other side closed
       return Status::Ok;
