@@ -4,6 +4,7 @@
 #   marg::hal       hal/include        the HAL interfaces (header-only)
 #   marg::drivers   drivers/           every chip driver (marg::drv_<chip> one at a time)
 #   marg::app       firmware/app       the node application over the HAL
+#   marg::calib     firmware/calib     calibration fits and the A/B record (marg::app links it)
 #   marg::formats   formats/           recording reader/writer, error metrics (zlib)
 #   marg::hal_linux hal/linux          i2c-dev, libgpiod, termios, file backends
 # add_subdirectory/FetchContent get them as ALIAS targets; `cmake --install` exports them
@@ -19,7 +20,7 @@ target_link_libraries(marg_drivers INTERFACE ${MARG_DRIVER_TARGETS})
 
 # target → exported name (without marg::)
 set(MARG_PACKAGE_TARGETS
-  marg_core:core marg_proto:proto marg_hal:hal marg_drivers:drivers marg_app:app
+  marg_core:core marg_proto:proto marg_hal:hal marg_drivers:drivers marg_app:app marg_calib:calib
   marg_driver_common:driver_common marg_drv_lsm6dsox:drv_lsm6dsox marg_drv_lis3mdl:drv_lis3mdl
   marg_drv_icm20948:drv_icm20948 marg_drv_ak09916:drv_ak09916
   marg_warnings:detail_warnings marg_firmware_warnings:detail_firmware_warnings)
