@@ -53,6 +53,16 @@ marg_scenario::Generated generate(bool with_noise) {
   return g;
 }
 
+// Generated at most once per process and flavour (generation dominates these tests' time).
+const marg_scenario::Generated& generated(bool with_noise) {
+  if (with_noise) {
+    static const marg_scenario::Generated noisy = generate(true);
+    return noisy;
+  }
+  static const marg_scenario::Generated clean = generate(false);
+  return clean;
+}
+
 marg_host::Recording as_recording(const marg_scenario::Generated& g) {
   marg_host::Recording r;
   r.path = "calibration(seed 7)";
@@ -75,7 +85,7 @@ void expected_s(double (&S)[3][3]) {
 }  // namespace
 
 TEST(MargCalibrate, CalibrationMotionRecoversEveryPartWithinTheIssueBounds) {
-  const marg_host::Recording rec = as_recording(generate(true));
+  const marg_host::Recording rec = as_recording(generated(true));
   const marg_calibrate::Report r = marg_calibrate::calibrate(rec, {});
   const std::string text = marg_calibrate::text_report(r);
   ASSERT_TRUE(r.mag.ok()) << text;
@@ -100,7 +110,7 @@ TEST(MargCalibrate, CalibrationMotionRecoversEveryPartWithinTheIssueBounds) {
 }
 
 TEST(MargCalibrate, HalfCoveredTumbleIsRefusedNamingWhatIsMissing) {
-  const marg_scenario::Generated g = generate(true);
+  const marg_scenario::Generated& g = generated(true);
   marg_host::Recording rec = as_recording(g);
   rec.rows.clear();
   for (std::size_t i = 0; i < g.rows.size(); ++i)
@@ -119,7 +129,7 @@ TEST(MargCalibrate, HalfCoveredTumbleIsRefusedNamingWhatIsMissing) {
 }
 
 TEST(MargCalibrate, JsonRoundTripAndMalformedFiles) {
-  const marg_host::Recording rec = as_recording(generate(false));
+  const marg_host::Recording rec = as_recording(generated(false));
   const marg_calibrate::Report r = marg_calibrate::calibrate(rec, {});
   ASSERT_TRUE(r.mag.ok() && r.gyro_ok && r.acc.ok());
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / "marg_calib_json_test";
