@@ -17,7 +17,7 @@ timeout 120 qemu-system-arm -M mps2-an386 -display none -monitor none -serial st
   -kernel "$MARG_ARM_BUILD_DIR/marg-an386.elf" < "$W/in.txt" > "$W/out.bin" 2> "$W/err.txt" \
   || fail "qemu exit status $?: $(head -3 "$W/err.txt")"
 tr '\0' '\n' < "$W/out.bin" | grep -a -E '^(ok|nack) ' > "$W/replies.txt" || true
-tr '\0' '\n' < "$W/out.bin" | grep -a -E '^node: ' > "$W/summary.txt" || true
+grep -a -E '^node: ' "$W/err.txt" > "$W/summary.txt" || true  # semihosting writes to stderr
 cat "$W/replies.txt" "$W/summary.txt" >&2
 line() { sed -n "${1}p" "$W/replies.txt"; }
 [ "$(wc -l < "$W/replies.txt")" -eq 6 ] || fail "want 6 replies"
