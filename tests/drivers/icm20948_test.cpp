@@ -73,7 +73,7 @@ TEST_F(Icm20948Test, InitWritesConfiguration) {
   EXPECT_EQ(mag.check_config(), Status::Ok);
 }
 
-TEST_F(Icm20948Test, DataReadyAt375Hz) {
+TEST_F(Icm20948Test, DataReadyAtTheGyroRate) {
   ASSERT_EQ(imu.init(), Status::Ok);
   sim::SimDataReady drdy(clock, icm.data_ready_line());
   std::int64_t t0 = 0, t1 = 0;
@@ -83,7 +83,7 @@ TEST_F(Icm20948Test, DataReadyAt375Hz) {
   EXPECT_EQ(imu.read(r), Status::Ok);
   EXPECT_EQ(imu.read(r), Status::NotReady);
   ASSERT_EQ(drdy.wait(10000, t1, missed), Status::Ok);
-  EXPECT_NEAR(static_cast<double>(t1 - t0), 1e6 / 375.0, 1.0);
+  EXPECT_NEAR(static_cast<double>(t1 - t0), 1e6 / (1100.0 / 3.0), 1.0);  // 1.1 kHz / (1 + 2)
 }
 
 TEST_F(Icm20948Test, SweepFullRangeWithinOneLsb) {

@@ -4,6 +4,10 @@
 
 #include <linux/i2c-dev.h>
 #include <linux/i2c.h>
+#include <fcntl.h>
+#include <stdlib.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <deque>
@@ -11,6 +15,7 @@
 #include <vector>
 
 #include "hal/linux/backends.hpp"
+#include "hal/linux/sys.hpp"
 
 namespace {
 using hal::Status;
@@ -43,6 +48,7 @@ class FakeSys final : public hal::lnx::Sys {
   // Serial
   std::string written;
   bool tty = true;
+  mode_t mode = S_IFCHR;  // what fstat reports for the opened path
   termios attrs{};
   int eagain_writes = 0, poll_result = 1;
   int err = 0;
@@ -124,6 +130,11 @@ class FakeSys final : public hal::lnx::Sys {
   }
   int tcsetattr(int, int, const struct termios* t) override {
     attrs = *t;
+    return 0;
+  }
+  int fstat(int, struct stat* st) override {
+    *st = {};
+    st->st_mode = mode;
     return 0;
   }
   int last_errno() const override { return err; }
@@ -322,11 +333,69 @@ TEST(SerialSink, RawTtyShortWritesAndTimeouts) {
   EXPECT_EQ(sink.write(hal::ConstBytes(reinterpret_cast<const std::uint8_t*>(line.data()), line.size())), Status::Timeout);
   FakeSys file;
   file.tty = false;
+  file.mode = S_IFREG;
   hal::lnx::SerialSink f(file);
-  ASSERT_EQ(f.open("/tmp/out.txt", 115200), Status::Ok);
+  EXPECT_EQ(f.open("/tmp/out.txt", 115200), Status::InvalidArg);  // a file where a device was expected
+  ASSERT_EQ(f.open("/tmp/out.txt", 115200, 50, hal::lnx::SerialSink::Target::File), Status::Ok);
   EXPECT_FALSE(f.is_tty());
   hal::lnx::SerialSink bad(sys);
   EXPECT_EQ(bad.open("/dev/ttyS0", 12345), Status::InvalidArg);
+}
+
+// The same sink on the real system calls: a pty (a real one, from the kernel), /dev/null, a
+// regular file and a path that does not exist.
+TEST(SerialSinkReal, DevicesOpenFilesOnlyWhenAskedForAndNothingIsCreated) {
+  hal::lnx::RealSys sys;
+  const int master = ::posix_openpt(O_RDWR | O_NOCTTY);
+  ASSERT_GE(master, 0);
+  ASSERT_EQ(::grantpt(master), 0);
+  ASSERT_EQ(::unlockpt(master), 0);
+  const std::string slave = ::ptsname(master);
+  {
+    hal::lnx::SerialSink pty(sys);
+    ASSERT_EQ(pty.open(slave.c_str(), 460800), Status::Ok) << slave;
+    EXPECT_TRUE(pty.is_tty());
+    const std::uint8_t msg[3] = {0x00, 0x41, 0x42};
+    ASSERT_EQ(pty.write(hal::ConstBytes(msg, 3)), Status::Ok);
+    std::uint8_t got[8] = {};
+    EXPECT_EQ(::read(master, got, sizeof got), 3);  // raw: bytes unchanged
+    EXPECT_EQ(got[1], 0x41);
+  }
+  ::close(master);
+  hal::lnx::SerialSink null_dev(sys);
+  EXPECT_EQ(null_dev.open("/dev/null"), Status::Ok);
+
+  const std::string dir = ::testing::TempDir();
+  const std::string missing = dir + "/marg_no_such_tty";
+  std::remove(missing.c_str());
+  hal::lnx::SerialSink typo(sys);
+  EXPECT_EQ(typo.open(missing.c_str()), Status::NotFound);
+  struct stat st {};
+  EXPECT_NE(::stat(missing.c_str(), &st), 0) << "a device path must never be created";
+
+  const std::string file = dir + "/marg_sink_file.bin";
+  std::remove(file.c_str());
+  {
+    std::FILE* f = std::fopen(file.c_str(), "wb");
+    ASSERT_NE(f, nullptr);
+    std::fclose(f);
+  }
+  hal::lnx::SerialSink as_device(sys);
+  EXPECT_EQ(as_device.open(file.c_str()), Status::InvalidArg);
+  EXPECT_TRUE(as_device.not_a_device());
+  hal::lnx::SerialSink as_dir(sys);
+  EXPECT_EQ(as_dir.open(dir.c_str()), Status::NotFound);  // O_WRONLY on a directory fails
+  std::remove(file.c_str());
+  {
+    hal::lnx::SerialSink out(sys);
+    ASSERT_EQ(out.open(file.c_str(), 115200, 50, hal::lnx::SerialSink::Target::File), Status::Ok);
+    EXPECT_FALSE(out.is_tty());
+    const std::uint8_t msg[2] = {0x12, 0x34};
+    ASSERT_EQ(out.write(hal::ConstBytes(msg, 2)), Status::Ok);
+  }
+  ASSERT_EQ(::stat(file.c_str(), &st), 0);
+  EXPECT_EQ(st.st_size, 2);
+  std::remove(file.c_str());
 }
 
 TEST(FileStorage, BlankThenPersistent) {

@@ -143,6 +143,8 @@ hal::Status Icm20948::read(ImuReading& out) {
   const float as = kStandardGravity / c::acc_lsb_per_g(config_.acc_fs);
   out.gyr_rad_s = {gs * out.raw[0], gs * out.raw[1], gs * out.raw[2]};
   out.acc_m_s2 = {as * out.raw[3], as * out.raw[4], as * out.raw[5]};
+  out.gyro_saturated = at_full_scale(out.raw, 3);
+  out.acc_saturated = at_full_scale(out.raw + 3, 3);
   if (stuck_.update(out.raw, config_.stuck_limit)) {
     ++counters_.stuck;
     return hal::Status::StuckData;

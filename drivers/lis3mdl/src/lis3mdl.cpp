@@ -100,10 +100,8 @@ hal::Status Lis3mdl::read(MagReading& out) {
   MagReading r;
   r.fresh = true;
   r.overrun = (b[0] & m::bits::kZyxor) != 0;
-  for (int i = 0; i < 3; ++i) {
-    r.raw[i] = le16(b + 1 + 2 * i);
-    r.overflow = r.overflow || r.raw[i] == 32767 || r.raw[i] == -32768;
-  }
+  for (int i = 0; i < 3; ++i) r.raw[i] = le16(b + 1 + 2 * i);
+  r.overflow = at_full_scale(r.raw, 3);
   const float k = kUtPerGauss / m::lsb_per_gauss(config_.fs);
   r.field_uT = {k * r.raw[0], k * r.raw[1], k * r.raw[2]};
   last_ = r;

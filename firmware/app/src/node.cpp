@@ -1,6 +1,8 @@
 // Node application: see node.hpp.
 #include "app/node.hpp"
 
+#include <limits>
+
 #include "app/line_format.hpp"
 #include "proto/frame.hpp"
 
@@ -38,6 +40,14 @@ hal::Status Node::bring_up_mag() {
 hal::Status Node::start() {
   report_ = StartupReport{};
   sticky_flags_ = 0;
+  {
+    NodeFilter probe(config_.filter);
+    if (!probe.valid()) {
+      report_.filter = hal::Status::Unsupported;
+      report_.filter_refusal = probe.refusal();
+      return report_.filter;
+    }
+  }
   report_.imu_init = bring_up_imu();
   report_.mag_init = bring_up_mag();
   mag_up_ = report_.mag_init == hal::Status::Ok;
@@ -71,6 +81,12 @@ hal::Status Node::start() {
     fs.mag_range_uT = mag_.range_uT();
   }
   agof_ = NodeFilter(fs);  // bias starts at zero: the stored bias is removed before the filter
+  if (!agof_.valid()) {  // the chips' ranges themselves outside the core's formats
+    report_.filter = hal::Status::Unsupported;
+    report_.filter_refusal = agof_.refusal();
+    return report_.filter;
+  }
+  report_.filter = hal::Status::Ok;
   seq_ = 0;
   need_delimiter_ = true;
   since_check_ = 0;
@@ -221,6 +237,16 @@ hal::Status Node::step() {
     const hal::Status ms = mag_.read(m);
     if (ms == hal::Status::Ok || ms == hal::Status::StuckData) {
       mag = m;
+      if (m.fresh && m.overflow) {
+        ++counters_.mag_overflow;
+        flags |= nflag::kSaturated;
+      }
+      // An overrun conversion is the newest complete set (the chip overwrote the older one
+      // with it): flagged and counted, and used.
+      if (m.fresh && m.overrun) {
+        ++counters_.mag_overrun;
+        flags |= nflag::kMagOverrun;
+      }
       if (m.fresh) last_mag_ = m;
       mag_fail_streak_ = 0;
       if (ms == hal::Status::StuckData) {
@@ -249,6 +275,19 @@ hal::Status Node::step() {
     s.acc = marg::Vec3(a.x, a.y, a.z);
     s.mag = marg::Vec3(m.x, m.y, m.z);
     s.mag_fresh = mag.fresh;
+    // A clipped reading goes to the filter as NaN, the cores' "invalid channel" (both cores
+    // flag and skip it); saturation is decided on the chip's counts, before calibration.
+    constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+    if (imu.acc_saturated) {
+      ++counters_.acc_saturated;
+      flags |= nflag::kSaturated;
+      s.acc = marg::Vec3(kNaN, kNaN, kNaN);
+    }
+    if (imu.gyro_saturated) {
+      ++counters_.gyro_saturated;
+      flags |= nflag::kSaturated | marg::flag::kGyroSaturated;
+    }
+    if (mag.overflow) s.mag = marg::Vec3(kNaN, kNaN, kNaN);  // fresh or its stale copy
     const marg::UpdateStatus us = agof_.update(s);
     flags |= agof_.flags();
     if (!marg::advanced(us)) {

@@ -2,7 +2,7 @@
 //
 //   node-linux --bus /dev/i2c-1 [--chips lsm6dsox+lis3mdl|icm20948]
 //              [--imu-addr 0x6a] [--mag-addr 0x1c] --gpio-chip gpiochip0 --gpio-line 17
-//              --out /dev/ttyS0 [--baud 115200] [--storage FILE] [--samples N] [--no-self-test]
+//              --out /dev/ttyS0 | --out-file FILE [--baud 115200] [--storage FILE] [--samples N] [--no-self-test]
 //              [--format binary|text] [--node-id N] [--raw] [--bias]
 // The data-ready line is the accelerometer/gyro's INT1. Counters go to stderr at the end
 // (SIGINT/SIGTERM or after N samples).
@@ -29,9 +29,11 @@ int usage() {
   std::fprintf(stderr,
                "usage: node-linux --bus /dev/i2c-N [--chips lsm6dsox+lis3mdl|icm20948]\n"
                "                  [--imu-addr A] [--mag-addr A] --gpio-chip NAME --gpio-line N\n"
-               "                  --out DEVICE [--baud B] [--storage FILE] [--samples N] [--no-self-test]\n"
+               "                  --out DEVICE | --out-file FILE [--baud B] [--storage FILE] [--samples N]\n"
+               "                  [--no-self-test]\n"
                "                  [--format binary|text] [--node-id N] [--raw] [--bias]\n"
-               "  --out takes a UART (/dev/ttyS0, /dev/ttyUSB0) or a Bluetooth RFCOMM port (/dev/rfcomm0);\n"
+               "  --out takes a UART (/dev/ttyS0, /dev/ttyUSB0) or a Bluetooth RFCOMM port (/dev/rfcomm0),\n"
+               "  never a regular file (a mistyped device is refused, not created); --out-file appends to a file;\n"
                "  the stream format is docs/protocol.md (binary, default) or one CSV line per sample.\n");
   return 2;
 }
@@ -48,6 +50,7 @@ int main(int argc, char** argv) {
   std::string bus_dev, chips = "lsm6dsox+lis3mdl", gpio_chip, out, storage_path;
   unsigned long imu_addr = 0, mag_addr = 0, line = 0, baud = 115200, samples = 0;
   bool have_line = false;
+  bool out_file = false;
   app::NodeConfig config;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -59,6 +62,7 @@ int main(int argc, char** argv) {
     else if (a == "--gpio-chip" && has) gpio_chip = argv[++i];
     else if (a == "--gpio-line" && has) { if (!parse_u(argv[++i], 1023, line)) return usage(); have_line = true; }
     else if (a == "--out" && has) out = argv[++i];
+    else if (a == "--out-file" && has) { out = argv[++i]; out_file = true; }
     else if (a == "--baud" && has) { if (!parse_u(argv[++i], 4000000, baud)) return usage(); }
     else if (a == "--storage" && has) storage_path = argv[++i];
     else if (a == "--samples" && has) { if (!parse_u(argv[++i], 0xFFFFFFFFul, samples)) return usage(); }
@@ -95,8 +99,11 @@ int main(int argc, char** argv) {
     return 1;
   }
   hal::lnx::SerialSink sink(sys);
-  if ((s = sink.open(out.c_str(), static_cast<unsigned>(baud))) != hal::Status::Ok) {
-    std::fprintf(stderr, "node-linux: %s: %s\n", out.c_str(), hal::to_string(s));
+  if ((s = sink.open(out.c_str(), static_cast<unsigned>(baud), 50,
+                    out_file ? hal::lnx::SerialSink::Target::File : hal::lnx::SerialSink::Target::Device)) !=
+      hal::Status::Ok) {
+    std::fprintf(stderr, "node-linux: %s: %s%s\n", out.c_str(), hal::to_string(s),
+                 sink.not_a_device() ? " (not a device; --out-file writes a file)" : "");
     return 1;
   }
   std::unique_ptr<hal::lnx::FileStorage> storage;
@@ -113,7 +120,10 @@ int main(int argc, char** argv) {
   }
   app::Node node(*imu, *mag, drdy, clock, sink, storage.get(), config);
   if ((s = node.start()) != hal::Status::Ok) {
-    std::fprintf(stderr, "node-linux: start-up failed: %s %s\n", imu->name(), hal::to_string(s));
+    if (node.startup().filter == hal::Status::Unsupported)
+      std::fprintf(stderr, "node-linux: start-up refused: %s\n", node.startup().filter_refusal);
+    else
+      std::fprintf(stderr, "node-linux: start-up failed: %s %s\n", imu->name(), hal::to_string(s));
     return 1;
   }
   const app::StartupReport& r = node.startup();

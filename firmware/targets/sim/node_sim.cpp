@@ -8,7 +8,8 @@
 //   node-sim --recording FILE [--chips lsm6dsox+lis3mdl|icm20948] [--fault SPEC]...
 //            [--calibration BLOB] [--no-self-test] [--out OUT.csv]
 //            [--format binary|text] [--node-id N] [--raw] [--bias]
-//            [--serial PATH [--baud N] | --tcp HOST:PORT] [--speed X] [--write-timeout MS]
+//            [--serial PATH [--baud N] | --serial-file FILE | --tcp HOST:PORT] [--speed X]
+//            [--write-timeout MS]
 // SPEC syntax: sim/bus/include/sim/fault.hpp (e.g. lis3mdl:nack@reg=0x28,from=2.0s,count=10).
 #include <cstdio>
 #include <cstdlib>
@@ -34,18 +35,21 @@ int usage() {
                "usage: node-sim --recording FILE [--chips lsm6dsox+lis3mdl|icm20948]\n"
                "                [--fault SPEC]... [--calibration BLOB] [--no-self-test] [--out OUT.csv]\n"
                "                [--format binary|text] [--node-id N] [--raw] [--bias]\n"
-               "                [--serial PATH [--baud N] | --tcp HOST:PORT] [--speed X] [--write-timeout MS]\n"
+               "                [--serial PATH [--baud N] | --serial-file FILE | --tcp HOST:PORT]\n"
+               "                [--speed X] [--write-timeout MS]\n"
                "  --out        t,qw,qx,qy,qz of every sample sent once the filter is initialised\n"
                "  --format     the node's output: binary frames (default) or text lines\n"
                "  --node-id    node id in the frames (default 1); --raw / --bias add those blocks\n"
-               "  --serial     also write the stream to a tty, pty or file (raw 8N1 at --baud, default 115200)\n"
+               "  --serial     also write the stream to a tty, pty or pipe (raw 8N1 at --baud, default 115200);\n"
+               "               a path that is not a device is refused (never created)\n"
+               "  --serial-file  the same stream appended to a regular file (created when absent)\n"
                "  --tcp        also write the stream to a TCP receiver (connects as a client)\n"
                "  --speed      pace the output: 1 = the recording's time, 0 = as fast as possible (default)\n"
                "  --write-timeout  ms a write may block before the frame counts as lost (default 5000)\n"
                "  (--out or a link is required)\n"
                "  SPEC := DEVICE:KIND[@key=value,...]\n"
                "    DEVICE lsm6dsox|lis3mdl (chip set lsm6dsox+lis3mdl), icm20948|ak09916 (icm20948)\n"
-               "    KIND   nack|timeout|buserror|stuck|wrongid|reset|nodrdy\n"
+               "    KIND   nack|timeout|buserror|stuck|wrongid|reset|nodrdy|overrun\n"
                "    keys   reg=0xNN  from=TIME  to=TIME | for=TIME  count=N  value=0xNN\n"
                "    TIME   seconds into the recording, suffix s|ms|us; no from/to: from power-up\n"
                "  e.g. --fault lis3mdl:nack@reg=0x28,from=2.0s,count=10 --fault lsm6dsox:reset@from=5s\n");
@@ -58,6 +62,7 @@ int main(int argc, char** argv) {
   std::string recording, out_path, chips = "lsm6dsox+lis3mdl", cal_path, serial_path, tcp_addr;
   unsigned long baud = 115200, write_timeout_ms = 5000;
   double speed = 0.0;
+  bool serial_file = false;  // --serial-file: a regular file may be created
   std::vector<sim::FaultSpec> faults;
   app::NodeConfig config;
   for (int i = 1; i < argc; ++i) {
@@ -85,6 +90,7 @@ int main(int argc, char** argv) {
     } else if (a == "--raw") { config.output.raw_block = true; }
     else if (a == "--bias") { config.output.bias_block = true; }
     else if (a == "--serial") { if (!value(serial_path)) return usage(); }
+    else if (a == "--serial-file") { if (!value(serial_path)) return usage(); serial_file = true; }
     else if (a == "--baud") { if (!value(v) || !parse_ul(v, 4000000, baud)) return usage(); }
     else if (a == "--tcp") { if (!value(tcp_addr)) return usage(); }
     else if (a == "--write-timeout") { if (!value(v) || !parse_ul(v, 600000, write_timeout_ms)) return usage(); }
@@ -141,9 +147,12 @@ int main(int argc, char** argv) {
   if (!serial_path.empty()) {
     serial = std::make_unique<hal::lnx::SerialSink>(sys);
     const hal::Status s = serial->open(serial_path.c_str(), static_cast<unsigned>(baud),
-                                       static_cast<int>(write_timeout_ms));
+                                       static_cast<int>(write_timeout_ms),
+                                       serial_file ? hal::lnx::SerialSink::Target::File
+                                                   : hal::lnx::SerialSink::Target::Device);
     if (s != hal::Status::Ok) {
-      std::fprintf(stderr, "node-sim: %s: %s\n", serial_path.c_str(), hal::to_string(s));
+      std::fprintf(stderr, "node-sim: %s: %s%s\n", serial_path.c_str(), hal::to_string(s),
+                   serial->not_a_device() ? " (not a device; --serial-file writes a file)" : "");
       return 1;
     }
     transport = serial.get();

@@ -125,7 +125,9 @@ bool run_recording(Rig& rig, const marg_host::Recording& rec, const std::vector<
   const hal::Status st = node.start();
   out.startup = node.startup();
   if (st != hal::Status::Ok) {
-    err = std::string("node start-up failed: accelerometer/gyro ") + hal::to_string(st);
+    err = out.startup.filter == hal::Status::Unsupported
+              ? std::string("node start-up refused: ") + out.startup.filter_refusal
+              : std::string("node start-up failed: accelerometer/gyro ") + hal::to_string(st);
     out.counters = node.counters();
     out.bus_errors = node.bus_errors();
     return false;

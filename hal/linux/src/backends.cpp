@@ -200,10 +200,21 @@ SerialSink::~SerialSink() {
   if (fd_ >= 0) (void)sys_.close(fd_);
 }
 
-Status SerialSink::open(const char* path, unsigned baud, int write_timeout_ms) {
+Status SerialSink::open(const char* path, unsigned baud, int write_timeout_ms, Target target) {
   timeout_ms_ = write_timeout_ms;
-  fd_ = sys_.open(path, O_WRONLY | O_NOCTTY | O_NONBLOCK | O_CLOEXEC | O_CREAT | O_APPEND);
+  not_device_ = false;
+  const int create = target == Target::File ? O_CREAT : 0;
+  fd_ = sys_.open(path, O_WRONLY | O_NOCTTY | O_NONBLOCK | O_CLOEXEC | O_APPEND | create);
   if (fd_ < 0) return Status::NotFound;
+  struct stat st {};
+  if (sys_.fstat(fd_, &st) != 0) return Status::IoError;
+  const bool device = S_ISCHR(st.st_mode) || S_ISFIFO(st.st_mode) || S_ISSOCK(st.st_mode);
+  if (!device && !(target == Target::File && S_ISREG(st.st_mode))) {
+    (void)sys_.close(fd_);
+    fd_ = -1;
+    not_device_ = true;
+    return Status::InvalidArg;  // a regular file (or directory) where a device was expected
+  }
   termios t{};
   tty_ = sys_.tcgetattr(fd_, &t) == 0;
   if (!tty_) return Status::Ok;  // a file, pipe or pty master: no line settings

@@ -9,7 +9,7 @@
 
 namespace hal::lnx {
 
-// The mode matters only with O_CREAT (the serial sink writing to a plain file): rw-r--r--.
+// The mode matters only with O_CREAT (the serial sink asked for file output): rw-r--r--.
 int RealSys::open(const char* path, int flags) { return ::open(path, flags, 0644); }
 int RealSys::close(int fd) { return ::close(fd); }
 int RealSys::ioctl(int fd, unsigned long request, void* arg) { return ::ioctl(fd, request, arg); }
@@ -18,6 +18,7 @@ ssize_t RealSys::write(int fd, const void* buf, size_t n) { return ::write(fd, b
 int RealSys::poll(struct pollfd* fds, nfds_t n, int timeout_ms) { return ::poll(fds, n, timeout_ms); }
 int RealSys::tcgetattr(int fd, struct termios* t) { return ::tcgetattr(fd, t); }
 int RealSys::tcsetattr(int fd, int when, const struct termios* t) { return ::tcsetattr(fd, when, t); }
+int RealSys::fstat(int fd, struct stat* st) { return ::fstat(fd, st); }
 int RealSys::last_errno() const { return errno; }
 gpiod_chip* RealSys::chip_open_by_name(const char* name) { return ::gpiod_chip_open_by_name(name); }
 void RealSys::chip_close(gpiod_chip* chip) { ::gpiod_chip_close(chip); }

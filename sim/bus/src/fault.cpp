@@ -38,6 +38,7 @@ const char* to_string(FaultKind k) {
     case FaultKind::WrongId: return "wrongid";
     case FaultKind::Reset: return "reset";
     case FaultKind::NoDrdy: return "nodrdy";
+    case FaultKind::Overrun: return "overrun";
   }
   return "?";
 }
@@ -55,7 +56,7 @@ bool parse_fault_spec(const std::string& text, FaultSpec& out, std::string& err)
   static const struct { const char* name; FaultKind k; } kinds[] = {
       {"nack", FaultKind::Nack},     {"timeout", FaultKind::Timeout}, {"buserror", FaultKind::BusError},
       {"stuck", FaultKind::Stuck},   {"wrongid", FaultKind::WrongId}, {"reset", FaultKind::Reset},
-      {"nodrdy", FaultKind::NoDrdy}};
+      {"nodrdy", FaultKind::NoDrdy}, {"overrun", FaultKind::Overrun}};
   bool found = false;
   for (const auto& k : kinds) {
     if (kind == k.name) {

@@ -51,7 +51,7 @@ double Icm20948Model::acc_lsb_m_s2() const {
 double Icm20948Model::period_us() const {
   if (at(c::reg::PWR_MGMT_1) & (c::bits::kSleep | c::bits::kDeviceReset)) return 0.0;
   const bool fchoice = at(c::reg::GYRO_CONFIG_1) & c::bits::kFchoice;
-  const double hz = fchoice ? static_cast<double>(c::odr_hz(at(c::reg::GYRO_SMPLRT_DIV))) : 9000.0;
+  const double hz = fchoice ? static_cast<double>(c::gyro_odr_hz(at(c::reg::GYRO_SMPLRT_DIV))) : 9000.0;
   return 1e6 / hz;
 }
 
@@ -175,6 +175,7 @@ void Ak09916Model::run_event(std::int64_t t_us) {
     return;
   }
   convert(false);
+  if (fault_active(FaultKind::Overrun)) convert(false);
   const float hz = k::mode_hz(mode);
   next_tick_ = hz > 0.0f ? next_tick_ + static_cast<std::int64_t>(std::llround(1e6 / static_cast<double>(hz))) : kNever;
 }
@@ -183,6 +184,7 @@ void Ak09916Model::external_sample() {
   apply_time_faults();
   const float hz = k::mode_hz(regs_[k::r(k::Reg::CNTL2)] & 0x1Fu);
   if (hz > 0.0f) convert(false);
+  if (hz > 0.0f && fault_active(FaultKind::Overrun)) convert(false);  // skipped data: DOR
 }
 
 void Ak09916Model::convert(bool self_test) {

@@ -46,11 +46,15 @@ std::int64_t Lis3mdlModel::next_event_us() const { return external_ ? kNever : n
 void Lis3mdlModel::run_event(std::int64_t t_us) {
   (void)t_us;
   convert();
+  if (fault_active(FaultKind::Overrun)) convert();
   const double p = period_us();
   next_tick_ = p > 0.0 ? next_tick_ + static_cast<std::int64_t>(std::llround(p)) : kNever;
 }
 
-void Lis3mdlModel::external_sample() { convert(); }
+void Lis3mdlModel::external_sample() {
+  convert();
+  if (fault_active(FaultKind::Overrun)) convert();  // the first set overwritten unread: ZYXOR
+}
 
 void Lis3mdlModel::convert() {
   apply_time_faults();

@@ -28,13 +28,15 @@ struct ImuReading {
   Vec3f gyr_rad_s;
   Vec3f acc_m_s2;
   std::int16_t raw[6] = {};  ///< gx gy gz ax ay az, chip counts (for diagnostics)
+  bool gyro_saturated = false;  ///< a gyro axis at a full-scale count (+32767 or −32768)
+  bool acc_saturated = false;   ///< an accelerometer axis at a full-scale count
 };
 
 struct MagReading {
   Vec3f field_uT;
   bool fresh = false;      ///< a new conversion since the last read (else: the last value)
   bool overrun = false;    ///< a conversion was overwritten before it was read
-  bool overflow = false;   ///< magnetic overflow / an axis at full scale
+  bool overflow = false;   ///< magnetic overflow (AK09916 HOFL) / an axis at a full-scale count
   std::int16_t raw[3] = {};
 };
 
@@ -85,6 +87,14 @@ constexpr float kUtPerGauss = 100.0f;
 }
 [[nodiscard]] constexpr std::int16_t be16(const std::uint8_t* p) {
   return static_cast<std::int16_t>(static_cast<std::uint16_t>((p[0] << 8) | p[1]));
+}
+
+/// True when one of the n counts from raw is a 16-bit ADC's end point (+32767 or −32768):
+/// the chip clipped, the true value lies beyond. Decided on counts, never on scaled floats.
+[[nodiscard]] constexpr bool at_full_scale(const std::int16_t* raw, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i)
+    if (raw[i] == 32767 || raw[i] == -32768) return true;
+  return false;
 }
 
 /// Consecutive identical raw frames; a live MEMS sensor's noise never repeats for long.

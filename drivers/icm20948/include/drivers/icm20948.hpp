@@ -15,7 +15,9 @@
 namespace drivers {
 
 struct Icm20948Config {
-  std::uint8_t smplrt_div = 2;  ///< 1125 / (1 + div) Hz: 375 Hz
+  /// Both dividers: gyro 1100 / (1 + div) Hz = 366.7 Hz (the data-ready rate: RAW_DATA_0_RDY
+  /// follows the gyro), accelerometer 1125 / (1 + div) Hz = 375 Hz.
+  std::uint8_t smplrt_div = 2;
   std::uint8_t gyro_dlpf = 0;   ///< GYRO_DLPFCFG (0: 197 Hz bandwidth)
   std::uint8_t acc_dlpf = 0;    ///< ACCEL_DLPFCFG (0: 246 Hz bandwidth)
   icm20948::GyroFs gyro_fs = icm20948::GyroFs::Dps2000;

@@ -91,8 +91,11 @@ enum class AccFs : std::uint8_t { G2 = 0, G4 = 1, G8 = 2, G16 = 3 };
 [[nodiscard]] constexpr std::uint8_t config_1(std::uint8_t dlpf, unsigned fs, bool fchoice) {
   return static_cast<std::uint8_t>(((dlpf & 0x7u) << 3) | ((fs & 0x3u) << 1) | (fchoice ? 1u : 0u));
 }
-/// Output data rate with the DLPF in use (FCHOICE = 1): 1125 / (1 + div) Hz.
-[[nodiscard]] constexpr float odr_hz(unsigned div) { return 1125.0f / static_cast<float>(1u + div); }
+/// Output data rates with the DLPF in use (FCHOICE = 1). The two dividers have different
+/// bases (DS-000189, GYRO_SMPLRT_DIV and ACCEL_SMPLRT_DIV_1/2): gyro 1.1 kHz / (1 + div),
+/// 8-bit div; accelerometer 1.125 kHz / (1 + div), 12-bit div.
+[[nodiscard]] constexpr float gyro_odr_hz(unsigned div) { return 1100.0f / static_cast<float>(1u + (div & 0xFFu)); }
+[[nodiscard]] constexpr float accel_odr_hz(unsigned div) { return 1125.0f / static_cast<float>(1u + (div & 0xFFFu)); }
 
 /// Self-test (InvenSense procedure, as for the MPU-9250 family): at 250 dps / ±2 g, response
 /// = output(ST on) − output(ST off); factory value ST_OTP = 2620 · 1.01^(code − 1) LSB.

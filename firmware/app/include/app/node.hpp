@@ -32,6 +32,11 @@ constexpr std::uint32_t kDrdyTimeout = 1u << 23;     ///< sample polled after a 
 constexpr std::uint32_t kStuck = 1u << 24;           ///< a chip's outputs look stuck
 constexpr std::uint32_t kNotAdvanced = 1u << 25;     ///< the filter did not advance (bad time ...)
 constexpr std::uint32_t kMissedEdges = 1u << 26;     ///< data-ready edges were dropped before this one
+/// A chip clipped: an axis at a full-scale count, or the magnetometer's overflow flag. The
+/// clipped accelerometer / magnetometer reading is kept out of the filter (core flag
+/// kAccInvalid / kMagInvalid); a clipped gyro is integrated as read, flagged kGyroSaturated.
+constexpr std::uint32_t kSaturated = 1u << 27;
+constexpr std::uint32_t kMagOverrun = 1u << 28;      ///< the magnetometer overwrote a conversion before it was read
 }  // namespace nflag
 
 /// What the node sends per sample; chosen at start-up (a setting, not a runtime command).
@@ -78,6 +83,10 @@ struct NodeCounters {
   std::uint32_t recovery_failures = 0;
   std::uint32_t sink_errors = 0;
   std::uint32_t filter_not_advanced = 0;
+  std::uint32_t gyro_saturated = 0;     ///< IMU samples with a gyro axis at a full-scale count
+  std::uint32_t acc_saturated = 0;      ///< IMU samples whose accelerometer was kept out (clipped)
+  std::uint32_t mag_overflow = 0;       ///< fresh magnetometer conversions kept out (overflow / clipped)
+  std::uint32_t mag_overrun = 0;        ///< fresh conversions after an overwritten one
 };
 
 struct StartupReport {
@@ -86,6 +95,10 @@ struct StartupReport {
   hal::Status mag_init = hal::Status::NotReady;
   hal::Status mag_self_test = hal::Status::NotReady;
   hal::Status calibration = hal::Status::NotReady;
+  /// Unsupported when the filter cannot run these settings (start() refused, chips untouched);
+  /// filter_refusal then names the reason.
+  hal::Status filter = hal::Status::NotReady;
+  const char* filter_refusal = nullptr;
 };
 
 class Node {
@@ -94,7 +107,9 @@ class Node {
        hal::ByteSink& sink, hal::Storage* storage, const NodeConfig& config = {});
 
   /// Ok when the accelerometer/gyro is up. A magnetometer that does not come up is retried
-  /// every check interval (the filter waits for it to initialise).
+  /// every check interval (the filter waits for it to initialise). Unsupported, before any
+  /// chip is touched, when the filter cannot run config.filter (startup().filter_refusal says
+  /// why): a node that would only ever stream "not initialised" does not start.
   hal::Status start();
   /// One data-ready cycle. Ok: a line was sent (possibly flagged); Timeout / NotReady: no
   /// sample this cycle (counted); a sink failure is counted and returned.

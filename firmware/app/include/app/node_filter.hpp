@@ -16,6 +16,20 @@
 
 namespace app {
 
+#ifdef MARG_NODE_FIXED_CORE
+/// The first option in a marg::unsupported mask, in words (nullptr for 0).
+[[nodiscard]] constexpr const char* unsupported_reason(std::uint16_t mask) {
+  namespace u = marg::unsupported;
+  if (mask & u::kAdaptiveWeights) return "agof-fixed does not implement adaptive-weights fusion";
+  if (mask & u::kUnnormalisedStep) return "agof-fixed does not implement the un-normalised step";
+  if (mask & u::kMagWeight) return "agof-fixed does not implement a magnetometer weight other than 1";
+  if (mask & u::kMagLowPass) return "agof-fixed does not implement the magnetometer low-pass";
+  if (mask & u::kDipGate) return "agof-fixed does not implement the dip gate";
+  if (mask & u::kOutOfRange) return "a setting is outside agof-fixed's formats (e.g. max_dt_s above 1 s)";
+  return mask != 0 ? "agof-fixed: unknown unsupported option" : nullptr;
+}
+#endif
+
 class NodeFilter {
  public:
   explicit NodeFilter(const marg::AgofSettings& s)
@@ -45,6 +59,22 @@ class NodeFilter {
 #endif
   }
   [[nodiscard]] bool initialised() const { return core_.initialised(); }
+  /// False when the core cannot run the settings it was built from (it would never
+  /// initialise); refusal() names the first reason. The float core runs every setting.
+  [[nodiscard]] bool valid() const {
+#ifdef MARG_NODE_FIXED_CORE
+    return core_.valid();
+#else
+    return true;
+#endif
+  }
+  [[nodiscard]] const char* refusal() const {
+#ifdef MARG_NODE_FIXED_CORE
+    return unsupported_reason(core_.settings().unsupported);
+#else
+    return nullptr;
+#endif
+  }
   [[nodiscard]] std::uint16_t flags() const { return core_.diagnostics().flags; }
   /// The filter's own gyro bias estimate, rad/s (on top of the stored calibration).
   [[nodiscard]] marg::Vec3 gyro_bias() const {

@@ -27,7 +27,13 @@ int main() {
   static app::Node node(imu, mag, drdy, clock, uart, &storage, app::NodeConfig{});
 
   // No accelerometer/gyro: try again every second (a loose connector, a board powered late).
-  while (node.start() != hal::Status::Ok) clock.sleep_us(1000000);
+  // Settings the filter cannot run are not retried: no stream at all rather than one that
+  // says "not initialised" forever (the build's NodeConfig{} is runnable; node tests check it).
+  hal::Status st;
+  while ((st = node.start()) != hal::Status::Ok) {
+    if (node.startup().filter == hal::Status::Unsupported) for (;;) clock.sleep_us(1000000);
+    clock.sleep_us(1000000);
+  }
   for (;;) {
     const hal::Status s = node.step();
     (void)s;  // every outcome is counted by the node and flagged in the stream

@@ -8,6 +8,9 @@
 //          | wrongid                     the identity register reads `value` (default 0x00)
 //          | reset                       the chip resets itself to power-on defaults at `from`
 //          | nodrdy                      no data-ready edges while active
+//          | overrun                     magnetometer: each conversion is overwritten by a
+//                                        second one before it can be read (LIS3MDL ZYXOR,
+//                                        AK09916 DOR raised)
 //   KEY   := reg=0xNN     only transfers touching that register (nack/timeout/buserror)
 //          | from=TIME    start; relative to the recording start (omitted: from power-up)
 //          | to=TIME | for=TIME   end (absolute in the same base) or duration
@@ -25,7 +28,7 @@
 
 namespace sim {
 
-enum class FaultKind : std::uint8_t { Nack, Timeout, BusError, Stuck, WrongId, Reset, NoDrdy };
+enum class FaultKind : std::uint8_t { Nack, Timeout, BusError, Stuck, WrongId, Reset, NoDrdy, Overrun };
 
 struct Fault {
   FaultKind kind = FaultKind::Nack;

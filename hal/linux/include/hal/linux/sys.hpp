@@ -5,6 +5,7 @@
 
 #include <gpiod.h>
 #include <poll.h>
+#include <sys/stat.h>
 #include <sys/types.h>
 #include <termios.h>
 #include <time.h>
@@ -22,6 +23,7 @@ class Sys {
   virtual int poll(struct pollfd* fds, nfds_t n, int timeout_ms) = 0;
   virtual int tcgetattr(int fd, struct termios* t) = 0;
   virtual int tcsetattr(int fd, int when, const struct termios* t) = 0;
+  virtual int fstat(int fd, struct stat* st) = 0;
   /// errno of the last failed call.
   [[nodiscard]] virtual int last_errno() const = 0;
 
@@ -45,6 +47,7 @@ class RealSys final : public Sys {
   int poll(struct pollfd* fds, nfds_t n, int timeout_ms) override;
   int tcgetattr(int fd, struct termios* t) override;
   int tcsetattr(int fd, int when, const struct termios* t) override;
+  int fstat(int fd, struct stat* st) override;
   [[nodiscard]] int last_errno() const override;
   gpiod_chip* chip_open_by_name(const char* name) override;
   void chip_close(gpiod_chip* chip) override;

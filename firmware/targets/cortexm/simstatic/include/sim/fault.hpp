@@ -10,7 +10,7 @@
 
 namespace sim {
 
-enum class FaultKind : std::uint8_t { Nack, Timeout, BusError, Stuck, WrongId, Reset, NoDrdy };
+enum class FaultKind : std::uint8_t { Nack, Timeout, BusError, Stuck, WrongId, Reset, NoDrdy, Overrun };
 
 struct Fault {
   FaultKind kind = FaultKind::Nack;
