@@ -9,6 +9,7 @@ MARG_DEPS=(
   gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib libnewlib-arm-none-eabi qemu-system-arm
   socat chromium libjs-three fonts-dejavu-core
   python3 bsdextrautils  # tools/table1; `column` in tools/main-job
+  clang  # tools/test-all: the cores and the fixed golden under a second compiler
 )
 
 marg_install_deps() {

@@ -46,10 +46,12 @@ case $1 in
     run cmake --build "$MARG_ARM_BUILD_DIR" -j2
     ;;
   prepare)
-    # 3 s of the BROAD trial for the node runs (chip models in soft double are the slow part),
-    # 12 s for the core replays.
+    # The bit-exact checks (cores and node) replay moving data: 5,300 rows from row 9,400 of
+    # the bundled trial, the last 256 at rest before the movement starts (row 9,656; the
+    # filters initialise there), then 5,044 rows of movement. The fault cases keep the first
+    # 3 s (860 rows, at rest): they check the counting, not the arithmetic.
     run "$MARG_QEMU_REF" prepare "$rec_csv" rec_3s.bin --rows 860
-    run "$MARG_QEMU_REF" prepare "$rec_csv" rec_12s.bin --rows 3430
+    run "$MARG_QEMU_REF" prepare "$rec_csv" rec_move.bin --from 9400 --rows 5300
     # Up to just past the start of the movement (row 9656) for the benchmark's smoke test.
     run "$MARG_QEMU_REF" prepare "$rec_csv" rec_bench.bin --rows 9900
     ;;
@@ -59,8 +61,8 @@ case $1 in
     b=${1%%.*}
     ref=$MARG_QEMU_REF
     case $1 in *fixed*) ref=${MARG_QEMU_REF_FIXED:?} ;; esac
-    run "$ref" node rec_3s.bin > "$b.node.host.bin" 2> "$b.node.host.sum"
-    qemu "$b" "$b.node.uart.bin" node rec_3s.bin 2> "$b.node.target.sum"
+    run "$ref" node rec_move.bin > "$b.node.host.bin" 2> "$b.node.host.sum"
+    qemu "$b" "$b.node.uart.bin" node rec_move.bin 2> "$b.node.target.sum"
     cat "$b.node.host.sum" "$b.node.target.sum" >&2
     # Same counters line (the target's has stack_used at the end).
     cmp <(grep '^node:' "$b.node.host.sum" | cut -d' ' -f1-14) <(grep '^node:' "$b.node.target.sum" | cut -d' ' -f1-14)
@@ -86,16 +88,18 @@ case $1 in
     ;;
   *.fixed_core_bitexact)
     b=${1%%.*}
-    run "$MARG_QEMU_REF" core fixed rec_12s.bin > "$b.fixed.host.txt"
-    qemu "$b" "$b.fixed.uart.txt" fixed rec_12s.bin
+    run "$MARG_QEMU_REF" core fixed rec_move.bin > "$b.fixed.host.txt"
+    qemu "$b" "$b.fixed.uart.txt" fixed rec_move.bin
     run cmp "$b.fixed.host.txt" "$b.fixed.uart.txt"
     echo "fixed core: $(wc -l < "$b.fixed.host.txt") rows bit-identical on $b" >&2
     ;;
   *.float_core_vs_host)
     b=${1%%.*}
-    run "$MARG_QEMU_REF" core float rec_12s.bin > "$b.float.host.txt"
-    qemu "$b" "$b.float.uart.txt" float rec_12s.bin
-    run "$MARG_QEMU_REF" compare-float "$b.float.host.txt" "$b.float.uart.txt" 1e-5
+    run "$MARG_QEMU_REF" core float rec_move.bin > "$b.float.host.txt"
+    qemu "$b" "$b.float.uart.txt" float rec_move.bin
+    # Not bit-exact: the host's vectorised Eigen rounds differently, and over movement the two
+    # trajectories drift apart by rounding (the largest |dq| is printed).
+    run "$MARG_QEMU_REF" compare-float "$b.float.host.txt" "$b.float.uart.txt" 1e-4
     ;;
   *.bench_smoke)
     # tools/bench-cortexm's path: the tick → instruction check exact, both cores measured.
@@ -110,8 +114,8 @@ case $1 in
   *.float_core_bitexact_scalar)
     # Against the host's float core built with scalar Eigen: bit for bit (see qemu_ref_novec.cpp).
     b=${1%%.*}
-    run "$MARG_QEMU_REF_NOVEC" rec_12s.bin > "$b.float.scalar.txt"
-    qemu "$b" "$b.floatx.uart.txt" float rec_12s.bin
+    run "$MARG_QEMU_REF_NOVEC" rec_move.bin > "$b.float.scalar.txt"
+    qemu "$b" "$b.floatx.uart.txt" float rec_move.bin
     run "$MARG_QEMU_REF" compare-float "$b.float.scalar.txt" "$b.floatx.uart.txt" 0
     run cmp "$b.float.scalar.txt" "$b.floatx.uart.txt"
     ;;

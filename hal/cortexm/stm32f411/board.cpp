@@ -134,6 +134,10 @@ void ExtiDataReady::on_edge() {
 hal::Status ExtiDataReady::wait(std::uint32_t timeout_us, std::int64_t& edge_t_us, std::uint32_t& missed) {
   const std::int64_t deadline = clock_.now_us() + timeout_us;
   for (;;) {
+    // The check and the sleep under PRIMASK: an edge that comes after the check cannot run
+    // its handler before WFI (which would then sleep until the next SysTick, up to 1 ms
+    // late). WFI wakes on a pending interrupt even while PRIMASK masks it (ARMv7-M: a
+    // masked pending interrupt is a WFI wake-up event); the handler runs at enable_irq().
     hal::cm::disable_irq();
     const std::uint32_t n = pending_;
     if (n > 0) {
@@ -143,14 +147,28 @@ hal::Status ExtiDataReady::wait(std::uint32_t timeout_us, std::int64_t& edge_t_u
       missed = n - 1;
       return hal::Status::Ok;
     }
-    hal::cm::enable_irq();
     if (clock_.now_us() >= deadline) {
+      hal::cm::enable_irq();
       missed = 0;
       return hal::Status::Timeout;
     }
-    hal::cm::wait_for_interrupt();  // SysTick wakes it every ms at the latest
+    hal::cm::wait_for_interrupt();  // an EXTI0 edge, or SysTick every ms at the latest
+    hal::cm::enable_irq();
   }
 }
+
+void Iwdg::start() {
+  wr(iwdg::kKr, iwdg::kKeyStart);   // starts the LSI and the counter (at the reset reload)
+  wr(iwdg::kKr, iwdg::kKeyUnlock);  // PR and RLR writable
+  wr(iwdg::kPr, kPrescalerCode);
+  wr(iwdg::kRlr, kReload);
+  // The new values cross into the LSI domain: wait (bounded) until both are taken.
+  for (std::uint32_t i = 0; i < 1000000u && (rd(iwdg::kSr) & 3u) != 0; ++i) {
+  }
+  wr(iwdg::kKr, iwdg::kKeyReload);
+}
+
+void Iwdg::kick() { wr(iwdg::kKr, iwdg::kKeyReload); }
 
 }  // namespace f411
 

@@ -30,12 +30,21 @@ class SysTickClock final : public hal::Clock {
 };
 
 /// I2C1 master on PB6 (SCL) / PB7 (SDA), 400 kHz fast mode, polled; every wait is bounded.
+/// init() (at start-up and after every bus error, lost arbitration or timeout) first frees a
+/// bus whose SDA a slave holds low (a slave reset or interrupted mid-byte): bus_clear().
 class I2c1 final : public hal::I2c {
  public:
   explicit I2c1(hal::Clock& clock) : clock_(clock) {}
   void init();
   hal::Status transfer(std::uint8_t addr, hal::ConstBytes tx, hal::Bytes rx) override;
   [[nodiscard]] std::uint32_t recoveries() const { return recoveries_; }
+  /// Bus clears that found SDA held low, and of those the ones that could not free it.
+  [[nodiscard]] std::uint32_t bus_clears() const { return bus_clears_; }
+  [[nodiscard]] std::uint32_t bus_stuck() const { return bus_stuck_; }
+  /// The I2C bus clear (UM10204 3.1.16): with the pins as open-drain GPIO, up to 9 SCL pulses
+  /// at 100 kHz until the slave releases SDA, then a STOP; the pins go back to I2C1 (AF4).
+  /// Ok when SDA is high (at once or after the pulses), BusError when it stays low.
+  hal::Status bus_clear();
 
  private:
   hal::Status wait_sr1(std::uint32_t mask);
@@ -43,6 +52,8 @@ class I2c1 final : public hal::I2c {
   hal::Status fail(hal::Status s);
   hal::Clock& clock_;
   std::uint32_t recoveries_ = 0;
+  std::uint32_t bus_clears_ = 0;
+  std::uint32_t bus_stuck_ = 0;
 };
 
 /// USART1 TX on PA9 (RX PA10 unused), 8N1; a write that cannot drain within the timeout
@@ -70,6 +81,21 @@ class ExtiDataReady final : public hal::DataReady {
   SysTickClock& clock_;
   volatile std::uint32_t pending_ = 0;
   volatile std::int64_t last_t_ = 0;
+};
+
+/// The independent watchdog (IWDG, LSI-clocked, RM0383 15): LSI / 128, reload 999, i.e.
+/// a reset 4 s after the last kick at the LSI's nominal 32 kHz, and between 2.7 s and 7.5 s
+/// over its 17-47 kHz range (the STM32F411 datasheet's LSI characteristics). Once started it
+/// cannot be stopped. The Black Pill main starts it before the node's start-up (which with its
+/// self-tests takes well under a second) and kicks it after every sample and every start-up
+/// retry; every wait in the firmware is bounded far below that, so only a hang resets.
+class Iwdg {
+ public:
+  static constexpr std::uint32_t kPrescalerCode = 5;  ///< /128
+  static constexpr std::uint32_t kReload = 999;
+  static constexpr std::uint32_t kTimeoutMsNominal = 4000;  ///< 128 / 32 kHz · (999 + 1)
+  static void start();
+  static void kick();
 };
 
 /// hal::Storage in flash sector 1 (0x08004000, 16 KiB; the linker script keeps code out of

@@ -15,9 +15,52 @@ constexpr std::uint32_t kSr1 = kBase + i2c::kSr1;
 constexpr std::uint32_t kSr2 = kBase + i2c::kSr2;
 constexpr std::uint32_t kDr = kBase + i2c::kDr;
 constexpr std::int64_t kWaitUs = 2000;  ///< any one flag: far above a byte time at 400 kHz
+constexpr unsigned kScl = 6, kSda = 7;  // PB6, PB7
+constexpr std::uint32_t kPort = gpio::kB;
+
+void pins_mode(std::uint32_t mode) {  // 01 general-purpose output, 10 alternate function
+  hal::cm::modify(kPort + gpio::kModer, (3u << (2 * kScl)) | (3u << (2 * kSda)),
+                  (mode << (2 * kScl)) | (mode << (2 * kSda)));
+}
+void line(unsigned pin, bool high) { wr(kPort + gpio::kBsrr, high ? (1u << pin) : (1u << (pin + 16))); }
+bool sda_high() { return (rd(kPort + gpio::kIdr) & (1u << kSda)) != 0; }
 }  // namespace
 
+hal::Status I2c1::bus_clear() {
+  // Both lines released (open-drain output high: the pull-ups hold them) before the pins
+  // leave the peripheral, so switching the mode puts no edge on the bus.
+  line(kScl, true);
+  line(kSda, true);
+  pins_mode(1u);  // OTYPER (open-drain) and the pull-ups stay as board_init set them
+  clock_.sleep_us(5);
+  hal::Status s = hal::Status::Ok;
+  if (!sda_high()) {
+    ++bus_clears_;
+    // A slave in the middle of a read holds SDA low for its 0 bits: clock it out, up to one
+    // byte and the acknowledge (9 pulses), until it lets go.
+    for (int i = 0; i < 9 && !sda_high(); ++i) {
+      line(kScl, false);
+      clock_.sleep_us(5);
+      line(kScl, true);
+      clock_.sleep_us(5);
+    }
+    if (sda_high()) {
+      // STOP: SDA low then high while SCL is high; every slave is back to idle.
+      line(kSda, false);
+      clock_.sleep_us(5);
+      line(kSda, true);
+      clock_.sleep_us(5);
+    } else {
+      ++bus_stuck_;
+      s = hal::Status::BusError;
+    }
+  }
+  pins_mode(2u);
+  return s;
+}
+
 void I2c1::init() {
+  (void)bus_clear();  // counted; a bus that stays stuck fails every transfer, which the node counts
   // Reset the peripheral, then: FREQ = 48 (APB1 MHz); fast mode 400 kHz with DUTY 0:
   // T_high = CCR·T_pclk, T_low = 2·CCR·T_pclk → CCR = 48 MHz / (3 · 400 kHz) = 40;
   // TRISE = 300 ns / T_pclk + 1 = 15 (fast-mode maximum rise time).

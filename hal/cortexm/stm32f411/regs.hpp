@@ -48,7 +48,8 @@ constexpr std::uint32_t kOtyper = 0x04u;   ///< 1 = open-drain
 constexpr std::uint32_t kOspeedr = 0x08u;  ///< 2 bits per pin
 constexpr std::uint32_t kPupdr = 0x0Cu;    ///< 2 bits per pin: 01 pull-up, 10 pull-down
 constexpr std::uint32_t kIdr = 0x10u;
-constexpr std::uint32_t kBsrr = 0x18u;
+constexpr std::uint32_t kOdr = 0x14u;
+constexpr std::uint32_t kBsrr = 0x18u;     ///< b0-15 set, b16-31 reset the pin's output
 constexpr std::uint32_t kAfrl = 0x20u;     ///< 4 bits per pin, pins 0-7
 constexpr std::uint32_t kAfrh = 0x24u;     ///< pins 8-15
 }  // namespace gpio
@@ -92,6 +93,16 @@ constexpr std::uint32_t kSr1Sb = 1u << 0, kSr1Addr = 1u << 1, kSr1Btf = 1u << 2,
 constexpr std::uint32_t kSr2Busy = 1u << 1;
 constexpr std::uint32_t kCcrFast = 1u << 15;
 }  // namespace i2c
+
+// --- IWDG (RM0383 15.4): clocked by the LSI (32 kHz nominal) -----------------------------
+namespace iwdg {
+constexpr std::uint32_t kBase = 0x40003000u;
+constexpr std::uint32_t kKr = kBase + 0x00u;   ///< 0xCCCC start, 0xAAAA reload, 0x5555 unlock PR/RLR
+constexpr std::uint32_t kPr = kBase + 0x04u;   ///< PR[2:0]: LSI / 4·2^PR (7 = /256)
+constexpr std::uint32_t kRlr = kBase + 0x08u;  ///< RL[11:0]
+constexpr std::uint32_t kSr = kBase + 0x0Cu;   ///< PVU b0, RVU b1: an update still in progress
+constexpr std::uint32_t kKeyStart = 0xCCCCu, kKeyReload = 0xAAAAu, kKeyUnlock = 0x5555u;
+}  // namespace iwdg
 
 // --- USART (RM0383 19.6) ------------------------------------------------------------------
 namespace usart {

@@ -21,9 +21,9 @@ struct AgofSettings {
   FusionForm fusion = FusionForm::Simplified;
   float beta = 0.0756f;   ///< gain on the normalised GN direction, 1/s (quaternion rate)
   /// λ augmentation, adaptive form only (paper: α > 1, value not given). Chosen on BROAD:
-  /// the error falls monotonically with α (α = 2: 25.9°, 10: 12.0°, 100: 9.6° with the paper
-  /// gates), since for small α the weight k discounts the gyro's own motion; as α grows the
-  /// form tends to the simplified one (docs/agof-tuning.md).
+  /// the error falls monotonically with α, since for small α the weight k discounts the
+  /// gyro's own motion; as α grows the form tends to the simplified one (the sweep's figures:
+  /// docs/agof-tuning.md).
   float alpha = 100.0f;
   float zeta = 0.003f;    ///< gyro bias drift gain, 1/s
   /// Remove the component of Δq along q before normalising (extension, off in the paper).

@@ -199,9 +199,8 @@ class AgofFixed {
   enum class GnPath : std::uint8_t { Auto, Fast, Precise };
   /// Fast-path determinant (≤ 2^44 on its 15-bit scale) below which Auto re-solves on the
   /// precise path. The inputs are 15-bit, so the precise path gains at most a few times in a
-  /// badly conditioned case and nothing in a good one: on BROAD (1.47 M updates) 2^31 sends
-  /// 0.016 % of them to it, and no threshold between 2^0 and 2^37 moved the float–fixed
-  /// agreement by more than 0.0006° (docs/fixed-point.md).
+  /// badly conditioned case and nothing in a good one; how many BROAD updates take it and how
+  /// little the threshold moves the float–fixed agreement: docs/fixed-point.md.
   static constexpr int kFastDetMin = 31;
 
   /// The Gauss–Newton direction Δq = (JᵀJ + qqᵀ)⁻¹ Jᵀε as Δq ∝ q ⊗ z (the float core's

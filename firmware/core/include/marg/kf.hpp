@@ -23,8 +23,8 @@
 //     vertical), σ_ψ = σ_m / |m_E,xy|. The gain's attitude rows are then projected onto the
 //     sensor-frame vertical (K_θ ← ẑ ẑᵀ K_θ): a magnetometer update never tilts the estimate.
 //     The bias rows are kept: through P's cross terms they may learn a bias off the vertical,
-//     which the accelerometer updates keep in check (projecting them too cost 0.5° of mean
-//     RMSE on BROAD and slowed convergence).
+//     which the accelerometer updates keep in check (projecting them too made BROAD's mean
+//     RMSE worse and slowed convergence).
 //   Every update: Joseph form P ← (I − KH) P (I − KH)ᵀ + K R Kᵀ (valid for the projected gain
 //   too), then P ← ½(P + Pᵀ) with its diagonal floored, so P stays symmetric positive.
 //   After each update the error is moved into q and b and reset to zero (reset Jacobian ≈ I).
@@ -46,8 +46,9 @@ struct KfSettings {
   // gyro numbers are its data sheet's; the accelerometer and magnetometer σ are *effective*
   // values: the sensors' own noise (≈0.03 m/s², ≈0.5 µT, see datasheet()) is negligible next
   // to what the filter must treat as noise on a moving person (linear acceleration of a few
-  // m/s², indoor field disturbances of a few µT). On the 16 BROAD trials (mean total RMSE):
-  // these defaults 6.7°, datasheet() 16.8°, these with k_s = 0.002 12.1°.
+  // m/s², indoor field disturbances of a few µT). On the 16 BROAD trials these defaults do
+  // better than datasheet() or a scale-factor state (k_s); the defaults' figures:
+  // docs/results.md (`kf`).
   float gyro_noise_rad_s_sqrt_hz = 1.75e-4f;  ///< σ_g, gyro noise density (0.01 °/s/√Hz)
   float gyro_bias_rw_rad_s2_sqrt_hz = 3e-5f;  ///< σ_b, bias random walk, rad/s per √s
   float gyro_scale_error = 0.0f;  ///< k_s, scale-factor + cross-axis error, dimensionless

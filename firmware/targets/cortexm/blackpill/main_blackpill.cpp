@@ -26,16 +26,22 @@ int main() {
   static drivers::Lis3mdl mag(i2c, clock, drivers::lis3mdl::kAddrSa1Low);
   static app::Node node(imu, mag, drdy, clock, uart, &storage, app::NodeConfig{});
 
+  // The watchdog (f411::Iwdg: 4 s nominal, 2.7 s at the fastest LSI) from here on: start-up
+  // and every sample kick it; a hang anywhere resets the board.
+  f411::Iwdg::start();
   // No accelerometer/gyro: try again every second (a loose connector, a board powered late).
   // Settings the filter cannot run are not retried: no stream at all rather than one that
-  // says "not initialised" forever (the build's NodeConfig{} is runnable; node tests check it).
-  hal::Status st;
-  while ((st = node.start()) != hal::Status::Ok) {
+  // says "not initialised" forever (the build's NodeConfig{} is runnable; node tests check it),
+  // and no watchdog kick either, so the board resets and says so again.
+  while (node.start() != hal::Status::Ok) {
     if (node.startup().filter == hal::Status::Unsupported) for (;;) clock.sleep_us(1000000);
+    f411::Iwdg::kick();
     clock.sleep_us(1000000);
+    f411::Iwdg::kick();
   }
   for (;;) {
     const hal::Status s = node.step();
     (void)s;  // every outcome is counted by the node and flagged in the stream
+    f411::Iwdg::kick();
   }
 }
