@@ -8,7 +8,7 @@ node_sim=$1 rec=$2 stream=$3 csv=$4
 short="${stream%.bin}.csv.gz"
 rm -f "$stream" "$csv"  # the serial sink writes over an existing file without truncating it
 { zcat "$rec" || true; } | head -n 1201 | gzip -1 >"$short"  # zcat stops on SIGPIPE
-"$node_sim" --recording "$short" --serial "$stream" --out "$csv"
+"$node_sim" --recording "$short" --serial-file "$stream" --out "$csv"
 size=$(stat -c %s "$stream")
 [ "$size" -eq $((1 + 1200 * 27)) ] || { echo "ble_stream.sh: $stream has $size bytes, want $((1 + 1200 * 27))" >&2; exit 1; }
 echo "ble_stream.sh: $stream: 1200 frames, $size bytes"

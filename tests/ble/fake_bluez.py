@@ -292,7 +292,7 @@ class Bluez:
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bus", required=True, help="the private bus address")
-    ap.add_argument("--stream", help="bytes to notify (node-sim --serial FILE output)")
+    ap.add_argument("--stream", help="bytes to notify (node-sim --serial-file FILE output)")
     ap.add_argument("--bytes", type=int, default=0, help="only the first N bytes of --stream")
     ap.add_argument("--name", default="MARG-1")
     ap.add_argument("--address", default="C0:FF:EE:00:00:01")
