@@ -4,7 +4,8 @@ marg_add_test(test_agof_fixed
   test_fixed_math.cpp
   test_agof_fixed.cpp
   test_agof_fixed_limits.cpp
-  test_agof_fixed_golden.cpp)
+  test_agof_fixed_golden.cpp
+  test_agof_fixed_robust.cpp)
 target_include_directories(test_agof_fixed PRIVATE ${CMAKE_SOURCE_DIR}/tests/core)
 target_link_libraries(test_agof_fixed PRIVATE marg_core marg_host)
 

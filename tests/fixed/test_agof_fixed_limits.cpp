@@ -62,8 +62,13 @@ TEST(AgofFixedLimits, FullScaleAndBeyondGiveTheFloatCoresOutcome) {
       for (float g : {kFullGyro, -kFullGyro, 0.999f * kFullGyro, big, -huge}) {
         auto s = level(t += 1000);
         s.gyr[axis] = g;
-        EXPECT_EQ(p.step(s), UpdateStatus::Ok);
-        EXPECT_EQ((p.fix.diagnostics().flags & marg::flag::kGyroSaturated) != 0, std::fabs(g) >= kFullGyro);
+        // Beyond 1.25 × full scale a reading is implausible: the sample is skipped.
+        const bool implausible = std::fabs(g) > 1.25f * kFullGyro;
+        EXPECT_EQ(p.step(s), implausible ? UpdateStatus::BadGyro : UpdateStatus::Ok);
+        EXPECT_EQ((p.fix.diagnostics().flags & marg::flag::kImplausible) != 0, implausible);
+        if (!implausible) {
+          EXPECT_EQ((p.fix.diagnostics().flags & marg::flag::kGyroSaturated) != 0, std::fabs(g) >= kFullGyro);
+        }
       }
       for (float a : {kFullAcc, -kFullAcc, 0.999f * kFullAcc, big, -huge}) {
         auto s = level(t += 1000);

@@ -49,6 +49,11 @@ AgofSettings AgofSettings::product_default() {
   s.rest_bias_tau_s = 2.0f;
   s.startup_s = 3.0f;         // converge from a poor first sample (no effect on BROAD scores)
   s.startup_beta = 0.5f;
+  s.recover_angle_rad = 10.0f * kPi<float> / 180.0f;  // re-converge as in start-up after a
+  s.recover_time_s = 1.0f;    // persistent disagreement (never triggers on BROAD or TYREX)
+  s.imu_after_s = 1.0f;       // no usable field for 1 s: start (and report) IMU-only
+  s.field_window = true;      // |m₀| and the reference averaged over the start-up phase
+  s.mag_heading_only = true;  // the field corrects heading only; inclination from gravity
   return s;
 }
 
@@ -64,7 +69,12 @@ Agof::Agof(const AgofSettings& settings)
       max_reject_us_(seconds_to_us(settings.max_reject_s)),
       rest_time_us_(seconds_to_us(settings.rest_time_s)),
       // Δt is at most ~35 min (int32 µs): larger settings are clamped to that.
-      max_dt_us_(std::min<std::int64_t>(seconds_to_us(settings.max_dt_s), 2147483647)) {
+      max_dt_us_(std::min<std::int64_t>(seconds_to_us(settings.max_dt_s), 2147483647)),
+      recover_cos_(std::cos(settings.recover_angle_rad)),
+      recover_fine_cos_(std::cos(0.25f * settings.recover_angle_rad)),
+      recover_time_us_(seconds_to_us(settings.recover_time_s)),
+      imu_after_us_(seconds_to_us(settings.imu_after_s)),
+      field_consistent_us_(seconds_to_us(settings.field_consistent_s)) {
   reset();
 }
 
@@ -82,6 +92,19 @@ void Agof::reset() {
   acc_reject_us_ = 0;
   mag_reject_us_ = 0;
   since_init_us_ = 0;
+  recover_us_ = recover_total_us_ = 0;
+  recovering_ = false;
+  wait_start_us_ = 0;
+  waiting_ = false;
+  have_field_ = false;
+  win_norm_ = win_v_ = 0.0f;
+  win_n_ = 0;
+  win_active_ = false;
+  home_b_ = Vec3(1.0f, 0.0f, 0.0f);
+  home_norm_ = 0.0f;
+  ref_home_ = true;
+  cand_norm_ = cand_v_ = 0.0f;
+  cand_us_ = 0;
   clock_.reset();
   initialised_ = false;
   diag_ = AgofDiagnostics{};
@@ -159,34 +182,80 @@ bool Agof::gn_direction(const Vec3& h_g, const Vec3& e_g, const Vec3& d_g, const
   return z.allFinite();
 }
 
-std::uint16_t Agof::check_vector(const Vec3& v, float range) const {
+namespace {
+bool beyond(const Vec3& v, float limit) { return limit > 0.0f && v.cwiseAbs().maxCoeff() > limit; }
+}  // namespace
+
+std::uint16_t Agof::check_vector(const Vec3& v, float range, float bound, std::uint32_t& implausible) {
   if (!v.allFinite()) return 1;
+  if (beyond(v, plausible_limit(range, bound))) {
+    diag_.flags |= flag::kImplausible;
+    ++implausible;
+    return 2;
+  }
   if (!(v.squaredNorm() > 0.0f)) return 1;
   if (range > 0.0f && v.cwiseAbs().maxCoeff() >= range) return 1;
   return 0;
 }
 
+void Agof::learn_field(const Vec3& m, const Vec3& acc_unit) {
+  // A reference with north on the field's horizontal part as the current estimate sees it.
+  const float mn = m.norm();
+  m_prev_ = m / mn;
+  const Vec3 e = rotate_to_earth<float>(q_, m_prev_);
+  b_ref_ = Vec3(std::sqrt(e[0] * e[0] + e[1] * e[1]), 0.0f, e[2]).normalized();
+  m0_norm_ = mn;
+  dip_ref_ = dip_angle(acc_unit, m_prev_);
+  home_b_ = b_ref_;
+  home_norm_ = mn;
+  ref_home_ = true;
+  have_field_ = true;
+  win_norm_ = win_v_ = 0.0f;
+  win_n_ = 0;
+  win_active_ = settings_.field_window;
+}
+
 bool Agof::try_initialise(const MargSample& s, bool acc_ok, bool mag_ok) {
-  if (!acc_ok || !mag_ok || !s.mag_fresh) return false;
+  if (!acc_ok) return false;
   Quat q0;
-  if (!triad_nwu<float>(s.acc, s.mag, q0)) return false;
+  bool with_field = settings_.use_mag && mag_ok && s.mag_fresh && triad_nwu<float>(s.acc, s.mag, q0);
+  if (!with_field) {
+    // IMU-only start: without a magnetometer at all, or after imu_after_s without a usable one.
+    if (settings_.use_mag) {
+      if (imu_after_us_ <= 0) return false;
+      if (!waiting_) {
+        waiting_ = true;
+        wait_start_us_ = s.t_us;
+      }
+      if (s.t_us - wait_start_us_ < imu_after_us_) return false;
+    }
+    // Heading 0: TRIAD with a sensor axis away from the vertical in place of the field.
+    const Vec3 up = s.acc.normalized();
+    const Vec3 axis = std::fabs(up[0]) < 0.9f ? Vec3(1.0f, 0.0f, 0.0f) : Vec3(0.0f, 1.0f, 0.0f);
+    if (!triad_nwu<float>(s.acc, axis, q0)) return false;
+  }
   q_ = q0;
   acc_lp_ = s.acc;
-  mag_lp_ = s.mag;
-  rest_gyr_lp_ = s.gyr.allFinite() ? s.gyr : Vec3::Zero();
+  mag_lp_ = with_field ? s.mag : Vec3::Zero();
+  rest_gyr_lp_ = s.gyr;  // the caller checked it (or zeroed it)
   rest_acc_lp_ = s.acc;
   rest_us_ = 0;
   const float an = s.acc.norm();
-  const float mn = s.mag.norm();
   g_norm_ = settings_.gravity_m_s2 > 0.0f ? settings_.gravity_m_s2 : an;
-  m0_norm_ = mn;
-  m_prev_ = s.mag / mn;
-  b_ref_ = rotate_to_earth<float>(q_, m_prev_);
-  b_ref_[1] = 0.0f;  // TRIAD puts north on the field's horizontal part: remove rounding
-  b_ref_.normalize();
-  dip_ref_ = dip_angle(s.acc / an, m_prev_);
+  have_field_ = false;
+  if (with_field) {
+    learn_field(s.mag, s.acc / an);
+    b_ref_ = rotate_to_earth<float>(q_, m_prev_);
+    b_ref_[1] = 0.0f;  // TRIAD puts north on the field's horizontal part: remove rounding
+    b_ref_.normalize();
+    home_b_ = b_ref_;
+  } else {
+    b_ref_ = Vec3(1.0f, 0.0f, 0.0f);
+    m_prev_ = predict(q_, b_ref_);
+  }
   acc_reject_us_ = mag_reject_us_ = 0;
   since_init_us_ = 0;
+  waiting_ = false;
   initialised_ = true;
   return true;
 }
@@ -196,19 +265,34 @@ UpdateStatus Agof::update(const MargSample& s) {
   diag_ = AgofDiagnostics{};
   diag_.gyro_bias = bias_;
 
-  const bool gyro_ok = s.gyr.allFinite();
-  const bool acc_ok = check_vector(s.acc, settings_.acc_range_m_s2) == 0;
-  const bool mag_ok = check_vector(s.mag, settings_.mag_range_uT) == 0;
+  bool gyro_ok = s.gyr.allFinite();
+  if (gyro_ok && beyond(s.gyr, plausible_limit(settings_.gyro_range_rad_s, settings_.max_gyro_rad_s))) {
+    // Beyond any gyro's output: the rotation over this step is unknown. Skipped like a
+    // non-finite reading (the next sample integrates across it, bounded by max_dt).
+    gyro_ok = false;
+    diag_.flags |= flag::kImplausible;
+    ++counters_.gyro_implausible;
+  }
+  const bool acc_ok = check_vector(s.acc, settings_.acc_range_m_s2, settings_.max_acc_m_s2,
+                                   counters_.acc_implausible) == 0;
+  const bool mag_ok = settings_.use_mag && check_vector(s.mag, settings_.mag_range_uT, settings_.max_mag_uT,
+                                                        counters_.mag_implausible) == 0;
   if (!acc_ok) diag_.flags |= flag::kAccInvalid | flag::kAccRejected;
-  if (!mag_ok) diag_.flags |= flag::kMagInvalid | flag::kMagRejected;
+  if (!mag_ok) diag_.flags |= settings_.use_mag ? flag::kMagInvalid | flag::kMagRejected : flag::kMagRejected;
   if (!s.mag_fresh) diag_.flags |= flag::kMagStale;
 
   if (!initialised_) {
     // The clock starts at the initialising sample: nothing before it is integrated.
-    if (try_initialise(s, acc_ok, mag_ok)) {
+    MargSample s0 = s;
+    if (!gyro_ok) s0.gyr = Vec3::Zero();
+    if (try_initialise(s0, acc_ok, mag_ok)) {
       clock_.anchor(s.t_us);
       ++counters_.advanced;
       diag_.flags &= static_cast<std::uint16_t>(~(flag::kAccRejected | flag::kMagRejected));
+      if (!have_field_) {
+        diag_.flags |= flag::kImuOnly | flag::kMagRejected;
+        ++counters_.imu_only;
+      }
       return diag_.status = UpdateStatus::Initialised;
     }
     ++counters_.waiting_for_init;
@@ -228,6 +312,8 @@ UpdateStatus Agof::update(const MargSample& s) {
   since_init_us_ += dt_us;
   const bool startup = since_init_us_ <= startup_us_;
   if (startup) diag_.flags |= flag::kStartup;
+  if (!startup) recovering_ = false;
+  if (recovering_) diag_.flags |= flag::kRecovering;
 
   Vec3 gyr = s.gyr;
   if (settings_.gyro_range_rad_s > 0.0f && gyr.cwiseAbs().maxCoeff() >= settings_.gyro_range_rad_s)
@@ -295,9 +381,18 @@ UpdateStatus Agof::update(const MargSample& s) {
   Vec3 b = b_ref_;
   Vec3 M;
   bool mag_used = false;
+  bool field_in_use = false;
   if (mag_ok && (s.mag_fresh || settings_.use_stale_mag)) {
     const float mn = s.mag.norm();
     const Vec3 m_unit = mag_in.normalized();
+    if (!have_field_) {
+      // A field after an accelerometer-only start (or after a long absence that left none):
+      // it becomes the reference, north on its horizontal part. The heading error this leaves
+      // is corrected at the correction rate, not by a jump.
+      learn_field(mag_in, acc_in.normalized());
+      b = b_ref_;
+    }
+    const Vec3 e = rotate_to_earth<float>(q_, m_unit);  // unit field in the earth frame
     diag_.mag_norm_error = mn - m0_norm_;
     bool disturbed = settings_.mag_gate_uT > 0.0f &&
                      std::fabs(diag_.mag_norm_error) > settings_.mag_gate_uT;
@@ -305,39 +400,132 @@ UpdateStatus Agof::update(const MargSample& s) {
       diag_.dip_error_rad = dip_angle(acc_in.normalized(), m_unit) - dip_ref_;
       if (std::fabs(diag_.dip_error_rad) > settings_.mag_dip_gate_rad) disturbed = true;
     }
+    if (win_active_) {
+      // Start-up window: |m₀| and the reference from the mean over the phase, not one sample.
+      // The vertical component is taken against the accelerometer (â·m̂), not the estimate,
+      // which is still converging in this phase.
+      if (startup && !recovering_) {
+        if (acc_ok) {
+          win_norm_ += mn;
+          win_v_ += acc_in.normalized().dot(m_unit);
+          ++win_n_;
+        }
+      } else {
+        if (win_n_ > 0) {
+          const float n = static_cast<float>(win_n_);
+          const float v = std::clamp(win_v_ / n, -1.0f, 1.0f);
+          m0_norm_ = home_norm_ = win_norm_ / n;
+          b_ref_ = home_b_ = Vec3(std::sqrt(1.0f - v * v), 0.0f, v);
+          b = b_ref_;
+          diag_.mag_norm_error = mn - m0_norm_;
+          disturbed = settings_.mag_gate_uT > 0.0f && std::fabs(diag_.mag_norm_error) > settings_.mag_gate_uT;
+        }
+        win_active_ = false;
+      }
+    }
     if (startup) disturbed = false;
     if (disturbed) {
       diag_.flags |= flag::kMagDisturbed;
-      if (max_reject_us_ > 0 && mag_reject_us_ >= max_reject_us_) {
+      const float tol = settings_.field_dip_tol_rad;
+      // Candidate for a new reference: a field that stays self-consistent (norm and dip).
+      if (std::fabs(mn - cand_norm_) <= 0.5f * settings_.mag_gate_uT && std::fabs(e[2] - cand_v_) <= tol) {
+        cand_us_ += dt_us;
+      } else {
+        cand_norm_ = mn;
+        cand_v_ = e[2];
+        cand_us_ = 0;
+      }
+      const bool consistent = cand_us_ >= field_consistent_us_;
+      if (field_consistent_us_ > 0 && consistent && !ref_home_ &&
+          std::fabs(mn - home_norm_) <= settings_.mag_gate_uT && std::fabs(e[2] - home_b_[2]) <= tol) {
+        // The field first learned is back, and steady (the steel has gone): restore it
+        // without waiting for max_reject_s.
+        b_ref_ = b = home_b_;
+        m0_norm_ = home_norm_;
+        ref_home_ = true;
+        disturbed = false;
+      } else if (max_reject_us_ > 0 && mag_reject_us_ >= max_reject_us_ && consistent) {
         // The field has changed for good (a new room, steel nearby): re-learn the reference
-        // from the current estimate, keeping north where the filter believes it is.
-        Vec3 e = rotate_to_earth<float>(q_, m_unit);
-        const float h = std::sqrt(e[0] * e[0] + e[1] * e[1]);
-        b_ref_ = Vec3(h, 0.0f, e[2]).normalized();
+        // from the current estimate, keeping north where the filter believes it is: the
+        // reference is the field as the estimate sees it, west component included (forcing
+        // it onto north would turn the heading by the disturbance's horizontal angle).
+        b_ref_ = e;
         m0_norm_ = mn;
+        ref_home_ = false;
         if (acc_ok) dip_ref_ = dip_angle(acc_in.normalized(), m_unit);
         b = b_ref_;
         disturbed = false;
         diag_.flags |= flag::kRejectTimeout;
         ++counters_.reject_timeouts;
       }
+    } else {
+      cand_norm_ = 0.0f;  // no candidate while the field agrees with the reference
+      cand_us_ = 0;
     }
     if (!disturbed) {
       M = m_unit;
+      if (settings_.mag_heading_only && !startup) {
+        // Keep the horizontal direction (about the predicted vertical h_g), impose the
+        // reference's dip: the field rows then differ from their prediction only in heading.
+        const Vec3 hz = m_unit - m_unit.dot(h_g) * h_g;
+        const float hn = hz.norm();
+        if (hn > 1e-3f) M = (std::sqrt(b[0] * b[0] + b[1] * b[1]) / hn) * hz + b[2] * h_g;
+      }
       mag_used = true;
       mag_reject_us_ = 0;
+      field_in_use = true;
     }
   }
   if (!mag_used) {
     // Adaptive reference: the last measurement vector, carried into the earth frame and back,
-    // so the magnetometer rows carry no error while the sensor is rejected.
+    // so the magnetometer rows carry no error while the sensor is rejected; without any field
+    // (6D), a horizontal earth vector serves the same purpose.
     diag_.flags |= flag::kMagRejected;
     mag_reject_us_ += dt_us;
-    b = rotate_to_earth<float>(q_, m_prev_);
+    b = have_field_ ? rotate_to_earth<float>(q_, m_prev_) : Vec3(1.0f, 0.0f, 0.0f);
     M = predict(q_, b);
+  }
+  if (!have_field_ || (imu_after_us_ > 0 && mag_reject_us_ >= imu_after_us_) || !settings_.use_mag) {
+    diag_.flags |= flag::kImuOnly;
+    ++counters_.imu_only;
   }
   if (diag_.flags & flag::kAccRejected) ++counters_.acc_rejected;
   if (diag_.flags & flag::kMagRejected) ++counters_.mag_rejected;
+
+  // Fast re-convergence: a large disagreement that persists restarts the start-up phase,
+  // which then lasts while the disagreement stays above a quarter of the angle (at most
+  // four phases in all).
+  if (recover_time_us_ > 0 && settings_.recover_angle_rad > 0.0f) {
+    // Inclination: predicted against measured gravity. Heading: the predicted and the
+    // measured field projected on the plane normal to the measured gravity (the heading
+    // TRIAD would see; a rotation about the field itself moves gravity only a little when
+    // the dip is steep). Combined as (1 − cos θ_i) + (1 − cos θ_h) ≈ (θ_i² + θ_h²)/2 against
+    // 1 − cos θ.
+    const bool acc_in_use = !(diag_.flags & flag::kAccRejected);
+    const float incl_cos = acc_in_use ? h_g.dot(A) : 1.0f;
+    float head_cos = 1.0f;
+    if (field_in_use && acc_in_use) {
+      const Vec3 hb = predict(q_, b);
+      const Vec3 mp = M - M.dot(A) * A, hp = hb - hb.dot(A) * A;
+      const float p2 = mp.squaredNorm() * hp.squaredNorm();
+      if (p2 > 1e-4f) head_cos = mp.dot(hp) / std::sqrt(p2);
+    }
+    const auto off = [&](float c) { return (1.0f - incl_cos) + (1.0f - head_cos) > 1.0f - c; };
+    if (!startup) {
+      recover_us_ = off(recover_cos_) ? recover_us_ + dt_us : 0;
+      if (recover_us_ >= recover_time_us_) {
+        since_init_us_ = 0;  // from the next sample on
+        recover_us_ = 0;
+        recover_total_us_ = 0;
+        recovering_ = true;
+        ++counters_.recoveries;
+      }
+    } else if (recovering_) {
+      recover_total_us_ += dt_us;
+      if (off(recover_fine_cos_) && recover_total_us_ < 4 * startup_us_)
+        since_init_us_ = std::min(since_init_us_, startup_us_ / 2);
+    }
+  }
 
   // 3–4. Residual and one Gauss–Newton direction Δq = (JᵀJ + q qᵀ)⁻¹ Jᵀ ε, solved in the
   //      basis [q, q⊗e_x, q⊗e_y, q⊗e_z] (gn_direction()): Δq = q ⊗ z.
@@ -357,8 +545,12 @@ UpdateStatus Agof::update(const MargSample& s) {
   const float beta = startup ? settings_.startup_beta : settings_.beta;
   Quat y;
   if (settings_.fusion == FusionForm::Simplified) {
-    // q + (q̇_ω − β q̇_ε) Δt
-    y << -beta * x[0] * dt, (0.5f * wc - beta * x.tail<3>()) * dt;
+    // q + (q̇_ω − β q̇_ε) Δt; with a heading gain, the part of x about the predicted vertical
+    // h_g (the heading correction) is scaled by β_h instead of β.
+    Vec3 corr = beta * x.tail<3>();
+    if (!startup && settings_.heading_beta > 0.0f)
+      corr += ((settings_.heading_beta - beta) * h_g.dot(x.tail<3>())) * h_g;
+    y << -beta * x[0] * dt, (0.5f * wc - corr) * dt;
     diag_.gain = beta;
   } else {
     // k (q − λ q̇_ε) + (1 − k)(q + q̇_ω Δt), λ = α |q̇_ω| Δt (|q̇_ω| = ½|ω_c| for unit q)

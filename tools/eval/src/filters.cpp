@@ -218,6 +218,20 @@ const std::vector<Param<marg::AgofSettings>>& agof_params() {
     p.push_back(float_param<S>("gyro_range", &S::gyro_range_rad_s, "gyro full scale, rad/s (0 = unknown)"));
     p.push_back(float_param<S>("acc_range", &S::acc_range_m_s2, "accelerometer full scale, m/s^2 (0 = unknown)"));
     p.push_back(float_param<S>("mag_range", &S::mag_range_uT, "magnetometer full scale, uT (0 = unknown)"));
+    p.push_back(float_param<S>("max_gyro", &S::max_gyro_rad_s, "plausibility bound per gyro axis, rad/s (<=0 none)"));
+    p.push_back(float_param<S>("max_acc", &S::max_acc_m_s2, "plausibility bound per accelerometer axis, m/s^2 (<=0 none)"));
+    p.push_back(float_param<S>("max_mag", &S::max_mag_uT, "plausibility bound per magnetometer axis, uT (<=0 none)"));
+    p.push_back(float_param<S>("recover_deg", &S::recover_angle_rad, "re-converge after this disagreement, deg (0 = off)",
+                               1.0 / kDegPerRad));
+    p.push_back(float_param<S>("recover_time_s", &S::recover_time_s, "... lasting this long, s"));
+    p.push_back(bool_param<S>("use_mag", &S::use_mag, "use the magnetometer (0 = IMU-only, 6D)"));
+    p.push_back(float_param<S>("imu_after_s", &S::imu_after_s, "no usable field this long: IMU-only start / flag, s (0 = never)"));
+    p.push_back(bool_param<S>("field_window", &S::field_window, "field reference averaged over the start-up phase (0|1)"));
+    p.push_back(float_param<S>("field_consistent_s", &S::field_consistent_s, "re-learn only a field self-consistent this long, s"));
+    p.push_back(float_param<S>("field_dip_tol_deg", &S::field_dip_tol_rad, "field consistency: vertical component tolerance, deg",
+                               1.0 / kDegPerRad));
+    p.push_back(bool_param<S>("mag_heading_only", &S::mag_heading_only, "the field corrects heading only (0|1)"));
+    p.push_back(float_param<S>("heading_beta", &S::heading_beta, "gain on the heading part of the correction, 1/s (<=0 = beta)"));
     return p;
   }();
   return params;
@@ -327,6 +341,12 @@ const std::vector<Entry>& registry() {
     };
     e.push_back(agof("agof", "AGOF, AgofSettings::product_default()",
                      marg::AgofSettings::product_default()));
+    e.push_back(agof("agof-imu", "AGOF, product_default() without the magnetometer (use_mag = 0: 6D, heading gyro-only)",
+                     [] {
+                       marg::AgofSettings s = marg::AgofSettings::product_default();
+                       s.use_mag = false;
+                       return s;
+                     }()));
     e.push_back(agof("agof-paper", "AGOF, AgofSettings::paper() (Table I values, simplified fusion)",
                      marg::AgofSettings::paper()));
     e.push_back(agof("agof-aw", "AGOF, paper preset with adaptive-weights fusion (eq. 6-8)",
@@ -345,6 +365,12 @@ const std::vector<Entry>& registry() {
     };
     e.push_back(agof_fixed("agof-fixed", "AGOF fixed-point core (integer only), product_default() via marg::to_fixed()",
                            marg::AgofSettings::product_default()));
+    e.push_back(agof_fixed("agof-fixed-imu", "AGOF fixed-point core, product_default() with use_mag = 0 (6D)",
+                           [] {
+                             marg::AgofSettings s = marg::AgofSettings::product_default();
+                             s.use_mag = false;
+                             return s;
+                           }()));
     e.push_back(agof_fixed("agof-fixed-paper", "AGOF fixed-point core, AgofSettings::paper()",
                            marg::AgofSettings::paper()));
     const auto gda = [](const char* name, const char* what, marg::GdaSettings preset) {

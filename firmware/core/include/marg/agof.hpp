@@ -80,6 +80,56 @@ struct AgofSettings {
   float acc_range_m_s2 = 0.0f;
   float mag_range_uT = 0.0f;
   float max_bias_rad_s = 0.2f;    ///< the bias estimate is clamped to this per axis
+  /// Plausibility bounds per axis: a reading beyond them cannot be a measurement (a chip
+  /// cannot report more than its full scale; 75 rad/s ≈ 4300 °/s, 400 m/s² ≈ 41 g, 5000 µT
+  /// ≈ the AK09916's full scale). Such a sample never reaches any state (low-passes, rest
+  /// detector, bias, field reference): an implausible gyro skips the sample (BadGyro), an
+  /// implausible accelerometer or magnetometer is rejected as invalid. Flagged kImplausible
+  /// and counted per channel. Where a range (full scale) is set, the bound is at most 1.25×
+  /// it (room for calibration gains). ≤ 0 = no bound.
+  float max_gyro_rad_s = 75.0f;
+  float max_acc_m_s2 = 400.0f;
+  float max_mag_uT = 5000.0f;
+
+  /// Fast re-convergence (extension): when the predicted gravity and the (low-passed)
+  /// accelerometer, or the predicted and the measured (gated-in) field's heading, disagree by
+  /// more than recover_angle_rad for recover_time_s, the start-up phase is run again (its
+  /// gain, its short low-pass, open gates): a gyro beyond its range, a saturated or
+  /// mis-stamped stretch leaves the filter far off, and β alone would take minutes. 0 = off.
+  float recover_angle_rad = 0.0f;
+  float recover_time_s = 1.0f;
+
+  /// IMU-only (6D) operation. use_mag = false: the magnetometer is never used (initialised
+  /// from the accelerometer alone, heading gyro-only, kImuOnly on every update). With
+  /// use_mag, imu_after_s > 0: no usable magnetometer for this long before initialisation
+  /// initialises from the accelerometer alone (heading 0), and without a usable field for
+  /// this long later kImuOnly is flagged. A field that appears after an accelerometer-only
+  /// start becomes the reference (magnetic north); the heading then converges at the
+  /// correction rate (with recovery on, at the start-up rate), never by a jump.
+  bool use_mag = true;
+  float imu_after_s = 0.0f;
+
+  /// Robust field reference (extension). During the start-up phase |m₀| and the earth-frame
+  /// reference are averaged over the accepted samples rather than taken from the first one.
+  /// A field rejected for max_reject_s becomes the new reference only if it has also been
+  /// self-consistent (norm within half the gate, vertical component of the unit field in
+  /// earth frame within field_dip_tol) for field_consistent_s; 0 = re-learn regardless
+  /// (older behaviour). The field first learned is remembered: a field that matches it again
+  /// (norm within the gate, dip within the tolerance) restores it at once.
+  bool field_window = false;
+  float field_consistent_s = 0.0f;
+  float field_dip_tol_rad = 0.035f;
+
+  /// Gain on the heading part of the correction (the component of the GN step about the
+  /// predicted vertical), 1/s; ≤ 0 = β (paper). A heading gain above the inclination gain lets
+  /// the magnetometer keep up with phone-grade gyro bias while the accelerometer, whose
+  /// errors in motion are larger, keeps its small β.
+  float heading_beta = 0.0f;
+  /// Heading-only magnetometer (extension): the measured field's direction is replaced by the
+  /// one with the reference's dip about the predicted vertical (its horizontal part kept), so
+  /// the field rows correct heading only and inclination comes from the accelerometer alone
+  /// (the field's dip, disturbed or stale, no longer tilts the estimate). Off in the paper.
+  bool mag_heading_only = false;
 
   /// Tian & Tan's Table I values (β, ζ, ε_a, ε_m), simplified fusion, no extensions.
   [[nodiscard]] static AgofSettings paper();
@@ -109,7 +159,20 @@ struct AgofCounters {
   std::uint32_t mag_rejected = 0;
   std::uint32_t solve_failed = 0;
   std::uint32_t reject_timeouts = 0;
+  std::uint32_t gyro_implausible = 0;  ///< samples skipped: gyro beyond max_gyro
+  std::uint32_t acc_implausible = 0;   ///< accelerometer beyond max_acc: rejected
+  std::uint32_t mag_implausible = 0;   ///< magnetometer beyond max_mag: rejected
+  std::uint32_t recoveries = 0;        ///< start-up phase re-entered after a disagreement
+  std::uint32_t imu_only = 0;          ///< updates without a field reference in use (kImuOnly)
 };
+
+/// The plausibility limit of one channel (AgofSettings::max_*): the bound, at most 1.25× a
+/// known full scale; ≤ 0 = none. Shared with to_fixed() so both cores draw the same line.
+[[nodiscard]] inline float plausible_limit(float range, float bound) {
+  const float r = range > 0.0f ? 1.25f * range : 0.0f;
+  if (bound <= 0.0f) return r;
+  return (r > 0.0f && r < bound) ? r : bound;
+}
 
 class Agof {
  public:
@@ -146,7 +209,8 @@ class Agof {
 
  private:
   bool try_initialise(const MargSample& s, bool acc_ok, bool mag_ok);
-  std::uint16_t check_vector(const Vec3& v, float range) const;
+  void learn_field(const Vec3& m, const Vec3& acc_unit);
+  std::uint16_t check_vector(const Vec3& v, float range, float bound, std::uint32_t& implausible);
 
   AgofSettings settings_;
   Quat q_ = quat_identity<float>();
@@ -170,6 +234,27 @@ class Agof {
   std::int64_t max_reject_us_ = 0;
   std::int64_t rest_time_us_ = 0;
   std::int64_t max_dt_us_ = 0;
+  std::int64_t recover_us_ = 0;     ///< how long the disagreement has lasted
+  float recover_cos_ = 1.0f;
+  float recover_fine_cos_ = 1.0f;   ///< a quarter of the angle: the recovery phase lasts while above
+  std::int64_t recover_total_us_ = 0;
+  std::int64_t recover_time_us_ = 0;
+  std::int64_t imu_after_us_ = 0;
+  std::int64_t field_consistent_us_ = 0;
+  std::int64_t wait_start_us_ = 0;  ///< first usable accelerometer while waiting for a field
+  bool waiting_ = false;
+  bool recovering_ = false;         ///< the start-up phase in force is a recovery
+  bool win_active_ = false;         ///< start-up field averaging under way
+  bool ref_home_ = true;            ///< b_ref_ is the field first learned
+  bool have_field_ = false;         ///< b_ref_ / m0 hold a learned field (false: 6D)
+  // Start-up averages of the field (field_window): Σ|m|, Σ â·m̂ (the vertical part), count.
+  float win_norm_ = 0.0f, win_v_ = 0.0f;
+  std::uint32_t win_n_ = 0;
+  // The field first learned (restored when it returns) and the candidate for re-learning.
+  Vec3 home_b_ = Vec3(1.0f, 0.0f, 0.0f);
+  float home_norm_ = 0.0f;
+  float cand_norm_ = 0.0f, cand_v_ = 0.0f;
+  std::int64_t cand_us_ = 0;
   SampleClock clock_;
   bool initialised_ = false;
   AgofDiagnostics diag_{};

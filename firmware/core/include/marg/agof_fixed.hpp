@@ -122,6 +122,8 @@ constexpr std::uint16_t kMagWeight = 1u << 2;        ///< mag_weight ≠ 1
 constexpr std::uint16_t kMagLowPass = 1u << 3;       ///< mag_lp_tau_s > 0
 constexpr std::uint16_t kDipGate = 1u << 4;          ///< mag_dip_gate_rad > 0
 constexpr std::uint16_t kOutOfRange = 1u << 5;       ///< a value outside its format (e.g. max_dt_s > 1 s)
+constexpr std::uint16_t kFieldConsistency = 1u << 6; ///< field_consistent_s > 0 (re-learning gated on consistency)
+constexpr std::uint16_t kHeadingBeta = 1u << 7;      ///< heading_beta > 0
 }  // namespace unsupported
 
 /// The float core's AgofSettings in integers (field by field the same meaning; units and
@@ -148,6 +150,16 @@ struct AgofFixedSettings {
   std::int32_t acc_range_q16 = 0;
   std::int32_t mag_range_q16 = 0;
   std::int32_t max_bias_q30 = 0;      ///< per-axis clamp of the bias estimate, < 2 rad/s
+  std::int32_t max_gyro_q20 = 0;      ///< plausibility bound per axis (the float core's limit), ≤ 0 = none
+  std::int32_t max_acc_q16 = 0;
+  std::int32_t max_mag_q16 = 0;
+  std::int32_t recover_cos_q30 = 0;   ///< cos of the recovery angle
+  std::int32_t recover_fine_cos_q30 = 0;  ///< cos of a quarter of it (the phase lasts while above)
+  bool mag_heading_only = false;
+  std::int64_t recover_time_us = 0;   ///< 0 = recovery off
+  bool use_mag = true;
+  std::int64_t imu_after_us = 0;      ///< 0 = never initialise without a field
+  bool field_window = false;
   std::uint16_t unsupported = 0;      ///< marg::unsupported bits; non-zero: core not valid()
 };
 
@@ -172,6 +184,11 @@ struct AgofFixedCounters {
   std::uint32_t mag_rejected = 0;
   std::uint32_t solve_failed = 0;
   std::uint32_t reject_timeouts = 0;
+  std::uint32_t gyro_implausible = 0;
+  std::uint32_t acc_implausible = 0;
+  std::uint32_t mag_implausible = 0;
+  std::uint32_t recoveries = 0;
+  std::uint32_t imu_only = 0;
 };
 
 class AgofFixed {
@@ -193,6 +210,8 @@ class AgofFixed {
   [[nodiscard]] const AgofFixedSettings& settings() const { return settings_; }
   /// Earth-frame unit field reference, Q15.
   [[nodiscard]] const std::int32_t* mag_reference() const { return b_ref_; }
+  /// How often the per-Δt constants were recomputed (their 64-bit divisions), for tests.
+  [[nodiscard]] std::uint32_t dt_recomputations() const { return dt_recomputed_; }
 
   /// How gn_direction solves: Auto = the fast 32-bit-product path, falling back to the
   /// precise 64-bit one when the fast path's determinant says S is badly conditioned.
@@ -218,8 +237,11 @@ class AgofFixed {
                                         bool tangent, std::int64_t out[4], GnPath path = GnPath::Auto);
 
  private:
-  bool try_initialise(const MargSampleQ& s, bool acc_ok, bool mag_ok);
+  bool try_initialise(const MargSampleQ& s, bool acc_ok, bool mag_ok, bool gyro_ok);
+  bool learn_field(const std::int32_t (&mag)[3], const std::int32_t (&q15)[4]);
   void update_dt_constants(std::int32_t dt_us);
+  bool vector_ok(const std::int32_t (&v)[3], bool valid, std::int32_t range, std::int32_t bound,
+                 std::uint32_t& implausible);
 
   AgofFixedSettings settings_;
   QuatQ30 q_{};
@@ -238,16 +260,32 @@ class AgofFixed {
   std::int64_t last_t_us_ = 0;
   bool have_time_ = false;
   bool initialised_ = false;
-  // Per-Δt constants, recomputed only when Δt changes (a fixed-rate sensor: once).
-  std::int32_t cached_dt_us_ = 0;
-  std::int32_t dt_q30_ = 0;
-  std::int32_t beta_dt_q30_ = 0;
-  std::int32_t startup_beta_dt_q30_ = 0;
-  fx::Coef zeta_dt_{};
-  fx::Coef k_acc_lp_{};
-  fx::Coef k_acc_lp_startup_{};
-  fx::Coef k_rest_lp_{};
-  fx::Coef k_rest_bias_{};
+  std::int64_t recover_us_ = 0;
+  std::int64_t wait_start_us_ = 0;
+  bool waiting_ = false;
+  bool recovering_ = false;
+  bool win_active_ = false;
+  bool have_field_ = false;
+  std::int64_t win_norm_ = 0, win_v_ = 0;  ///< start-up sums: Q16 |m|, Q15 â·m̂
+  std::int64_t recover_total_us_ = 0;
+  std::int32_t win_n_ = 0;
+  // Per-Δt constants, recomputed only when Δt changes. Two slots: a sensor whose µs stamps
+  // alternate between two values (416 Hz: 2403/2404 µs) hits one of them every sample.
+  struct DtConstants {
+    std::int32_t dt_us = 0;
+    std::int32_t dt_q30 = 0;
+    std::int32_t beta_dt_q30 = 0;
+    std::int32_t startup_beta_dt_q30 = 0;
+    fx::Coef zeta_dt{};
+    fx::Coef k_acc_lp{};
+    fx::Coef k_acc_lp_startup{};
+    fx::Coef k_rest_lp{};
+    fx::Coef k_rest_bias{};
+  };
+  DtConstants dtc_[2]{};
+  std::uint8_t dtc_next_ = 0;      ///< the slot a new Δt replaces
+  std::uint8_t dtc_cur_ = 0;       ///< the slot in use (an index: the core stays copyable)
+  std::uint32_t dt_recomputed_ = 0;
   AgofFixedDiagnostics diag_{};
   AgofFixedCounters counters_{};
 };

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cmath>
 #include <cstring>
 
 #include "marg/agof.hpp"
@@ -97,6 +98,8 @@ inline bool finite3(const Vec3& v) { return finite(v[0]) && finite(v[1]) && fini
   if (s.mag_weight != 1.0f) f.unsupported |= unsupported::kMagWeight;
   if (s.mag_lp_tau_s > 0.0f) f.unsupported |= unsupported::kMagLowPass;
   if (s.mag_dip_gate_rad > 0.0f) f.unsupported |= unsupported::kDipGate;
+  if (s.field_consistent_s > 0.0f) f.unsupported |= unsupported::kFieldConsistency;
+  if (s.heading_beta > 0.0f) f.unsupported |= unsupported::kHeadingBeta;
   const auto in = [](float v, float lo, float hi) { return d::finite(v) && v >= lo && v < hi; };
   if (!in(s.beta, 0.0f, 128.0f) || !in(s.startup_beta, 0.0f, 128.0f) || !in(s.zeta, 0.0f, 2.0f) ||
       !in(s.max_bias_rad_s, 0.0f, 2.0f) || !in(s.max_dt_s, 0.0f, 1.0f + 1e-6f) ||
@@ -127,6 +130,17 @@ inline bool finite3(const Vec3& v) { return finite(v[0]) && finite(v[1]) && fini
   f.acc_range_q16 = d::q32_on(s.acc_range_m_s2, qfmt::kAcc);
   f.mag_range_q16 = d::q32_on(s.mag_range_uT, qfmt::kMag);
   f.max_bias_q30 = d::q32(s.max_bias_rad_s, qfmt::kBias);
+  f.max_gyro_q20 = d::q32_on(plausible_limit(s.gyro_range_rad_s, s.max_gyro_rad_s), qfmt::kGyr);
+  f.max_acc_q16 = d::q32_on(plausible_limit(s.acc_range_m_s2, s.max_acc_m_s2), qfmt::kAcc);
+  f.max_mag_q16 = d::q32_on(plausible_limit(s.mag_range_uT, s.max_mag_uT), qfmt::kMag);
+  const bool recover = s.recover_angle_rad > 0.0f && s.recover_time_s > 0.0f;
+  f.recover_cos_q30 = recover ? d::q32(std::cos(s.recover_angle_rad), 30) : 0;
+  f.recover_time_us = recover ? d::us(s.recover_time_s) : 0;
+  f.recover_fine_cos_q30 = recover ? d::q32(std::cos(0.25f * s.recover_angle_rad), 30) : 0;
+  f.mag_heading_only = s.mag_heading_only;
+  f.use_mag = s.use_mag;
+  f.imu_after_us = s.imu_after_s > 0.0f ? d::us(s.imu_after_s) : 0;
+  f.field_window = s.field_window;
   return f;
 }
 

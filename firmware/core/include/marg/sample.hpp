@@ -90,6 +90,9 @@ constexpr std::uint16_t kStartup = 1u << 8;        ///< start-up gain in force
 constexpr std::uint16_t kSolveFailed = 1u << 9;    ///< GN system (JᵀJ + qqᵀ) not positive definite: no correction
 constexpr std::uint16_t kRejectTimeout = 1u << 10; ///< a sensor rejected too long was re-admitted
 constexpr std::uint16_t kAtRest = 1u << 11;        ///< rest detector active
+constexpr std::uint16_t kImplausible = 1u << 12;   ///< a channel beyond its plausibility bound: kept out of every state
+constexpr std::uint16_t kImuOnly = 1u << 13;       ///< no field reference in use: heading is gyro-only (6D)
+constexpr std::uint16_t kRecovering = 1u << 14;    ///< re-converging after a large persistent disagreement
 }  // namespace flag
 
 }  // namespace marg
