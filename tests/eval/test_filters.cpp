@@ -45,7 +45,7 @@ TEST(EvalFilters, UnknownFilterNamesTheRegisteredOnes) {
   std::string error;
   EXPECT_EQ(marg_eval::make_filter_config("madgwick", error), nullptr);
   EXPECT_NE(error.find("unknown filter 'madgwick'"), std::string::npos) << error;
-  EXPECT_NE(error.find("agof, agof-paper, agof-aw"), std::string::npos) << error;
+  EXPECT_NE(error.find("agof, agof-imu, agof-paper, agof-aw"), std::string::npos) << error;
 }
 
 TEST(EvalFilters, FilterLists) {
@@ -130,7 +130,10 @@ TEST(EvalFilters, EveryRegisteredFilterRunsOnTheExcerpt) {
     const auto s = marg_eval::score_estimates(trial, est);
     EXPECT_EQ(s.n_scored, trial.n_counted) << name;
     EXPECT_TRUE(std::isfinite(s.rms.total)) << name;
-    EXPECT_LT(s.rms.total, 60.0) << name;  // a sanity bound, not a quality claim
+    // A sanity bound, not a quality claim; IMU-only filters have no heading reference, so
+    // only their inclination is bounded.
+    const bool imu = name.size() > 4 && name.compare(name.size() - 4, 4, "-imu") == 0;
+    EXPECT_LT(imu ? s.rms.inclination : s.rms.total, 60.0) << name;
     EXPECT_GE(s.rms.total, s.rms.inclination) << name;
     // Every key prints back a value that --set takes again.
     auto again = marg_eval::make_filter_config(name, error);

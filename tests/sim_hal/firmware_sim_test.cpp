@@ -250,7 +250,9 @@ TEST(FirmwareFaults, UnknownFaultDeviceIsAnError) {
   EXPECT_NE(err.find("lis3mdl"), std::string::npos);
 }
 
-TEST(FirmwareFaults, AbsentMagnetometerKeepsTheFilterWaiting) {
+TEST(FirmwareFaults, AbsentMagnetometerRunsImuOnly) {
+  // Without a magnetometer the product default initialises from gyro and accelerometer
+  // after imu_after_s and flags every update IMU-only (heading gyro-only).
   const auto& rec = bundled();
   sim::Rig rig("lsm6dsox+lis3mdl");
   sim::RunResult res;
@@ -258,10 +260,17 @@ TEST(FirmwareFaults, AbsentMagnetometerKeepsTheFilterWaiting) {
   ASSERT_TRUE(sim::run_recording(rig, rec, {spec("lis3mdl:nack")}, app::NodeConfig{}, res, err)) << err;
   EXPECT_NE(res.startup.mag_init, hal::Status::Ok);
   ASSERT_EQ(res.rows.size(), rec.rows.size());
+  ASSERT_TRUE(res.rows.front().flags & app::nflag::kNotInitialised);
+  bool initialised = false;
   for (const auto& r : res.rows) {
     ASSERT_TRUE(r.flags & app::nflag::kMagAbsent);
-    ASSERT_TRUE(r.flags & app::nflag::kNotInitialised);
+    if (!(r.flags & app::nflag::kNotInitialised)) initialised = true;
+    if (initialised) {
+      ASSERT_FALSE(r.flags & app::nflag::kNotInitialised);
+      ASSERT_TRUE(r.flags & marg::flag::kImuOnly);
+    }
   }
+  EXPECT_TRUE(initialised);
 }
 
 TEST(FirmwareStartup, SelfTestFailureAndCalibrationAreReported) {
