@@ -8,7 +8,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 # Built on its own, everything is on. Added to another project (add_subdirectory or
 # FetchContent), only the firmware libraries are: the cores need Eigen and nothing else.
-option(MARG_BUILD_TOOLS "Build the host tools, the simulation and the node programs (needs zlib, libgpiod, libsystemd)" ${PROJECT_IS_TOP_LEVEL})
+option(MARG_BUILD_TOOLS "Build the host tools, the simulation and the node programs (needs zlib, libgpiod, libsystemd, nlohmann-json)" ${PROJECT_IS_TOP_LEVEL})
 option(MARG_BUILD_TESTS "Build the GoogleTest suite (needs MARG_BUILD_TOOLS)" ${PROJECT_IS_TOP_LEVEL})
 option(MARG_BUILD_BENCH "Build the Google Benchmark executables (needs MARG_BUILD_TOOLS)" ${PROJECT_IS_TOP_LEVEL})
 option(MARG_FORMATS "Build marg::formats, the recording reader/writer and metrics (needs zlib)" ${PROJECT_IS_TOP_LEVEL})
@@ -35,11 +35,14 @@ if(MARG_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-foreach(needs MARG_BUILD_TESTS MARG_BUILD_BENCH MARG_BUILD_PYTHON)
+foreach(needs MARG_BUILD_TESTS MARG_BUILD_BENCH)
   if(${needs} AND NOT MARG_BUILD_TOOLS)
     message(FATAL_ERROR "${needs}=ON needs MARG_BUILD_TOOLS=ON")
   endif()
 endforeach()
+if(MARG_BUILD_PYTHON AND NOT MARG_FORMATS)
+  message(FATAL_ERROR "MARG_BUILD_PYTHON=ON needs MARG_FORMATS=ON (the module reads recordings)")
+endif()
 if(MARG_BUILD_TOOLS AND NOT (MARG_FORMATS AND MARG_HAL_LINUX))
   message(FATAL_ERROR "MARG_BUILD_TOOLS=ON needs MARG_FORMATS=ON and MARG_HAL_LINUX=ON")
 endif()
@@ -67,9 +70,6 @@ endif()
 foreach(area ${MARG_AREAS})
   add_subdirectory(${area})
 endforeach()
-if(MARG_BUILD_PYTHON AND EXISTS ${PROJECT_SOURCE_DIR}/python/CMakeLists.txt)
-  add_subdirectory(python)
-endif()
 
 include(MargPackage)  # marg::* aliases; install + export when MARG_INSTALL
 
@@ -78,4 +78,7 @@ if(MARG_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
   add_subdirectory(examples)
+endif()
+if(MARG_BUILD_PYTHON)  # after enable_testing(): it adds the python tests
+  add_subdirectory(python)
 endif()
