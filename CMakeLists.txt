@@ -9,6 +9,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(MARG_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MARG_BUILD_BENCH "Build the Google Benchmark executables" ON)
 option(MARG_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(MARG_FUZZ "Build tests/fuzz as libFuzzer binaries (clang; implies MARG_SANITIZE)" OFF)
 set(MARG_BROAD_DIR "${CMAKE_SOURCE_DIR}/../shared/data/broad" CACHE PATH
     "Folder with the BROAD trials for the full-data tests (skipped where absent)")
 
@@ -23,6 +24,15 @@ if(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_NAME STREQUAL "Generic")  # bare metal,
   return()
 endif()
 
+if(MARG_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "MARG_FUZZ needs clang (libFuzzer): use the `fuzz` preset")
+  endif()
+  set(MARG_SANITIZE ON)
+  # Coverage feedback for libFuzzer in every library a harness links; -fsanitize=fuzzer (the
+  # libFuzzer main) is linked into the harnesses only (tests/fuzz).
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 if(MARG_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)

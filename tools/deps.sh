@@ -9,6 +9,7 @@ MARG_DEPS=(
   gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib libnewlib-arm-none-eabi qemu-system-arm
   socat chromium libjs-three fonts-dejavu-core
   python3 bsdextrautils  # tools/table1; `column` in tools/main-job
+  clang libclang-rt-14-dev  # the `fuzz` preset: libFuzzer + sanitizer runtimes (tests/fuzz)
 )
 
 marg_install_deps() {

@@ -59,6 +59,20 @@ TEST(EvalReader, TextInANumber) {
   expect_error(p, 4, "column 3: not a number: 'abc'");
 }
 
+// A NUL byte inside a line (binary data) and a zero-filled tail (what a power loss can leave
+// behind a file's last complete line) are refused at their line, not read short or taken for
+// the end of the file (found by tests/fuzz, corpus/recording/regress-nul-in-header).
+TEST(EvalReader, NulByteInALine) {
+  TempDir d;
+  std::string r = row(0.01);
+  r[3] = '\0';
+  const auto p = write_text(d.file("nul.csv"), std::string(kHeader) + row(0.0) + r + row(0.02));
+  expect_error(p, 3, "NUL byte");
+  const auto z = write_text(d.file("zeros.csv"), std::string(kHeader) + row(0.0) + row(0.01) +
+                                                    std::string(300, '\0'));
+  expect_error(z, 4, "NUL byte");
+}
+
 TEST(EvalReader, TimeGoingBack) {
   TempDir d;
   const auto p = write_text(d.file("time.csv"), std::string(kHeader) + row(0.0) + row(0.01) + row(0.02) + row(0.015));

@@ -44,7 +44,9 @@ TEST(FaultSpec, RejectsBadInput) {
   std::string err;
   for (const char* bad : {"", "nack", ":nack", "lis3mdl:explode", "lis3mdl:nack@reg=0x123",
                           "lis3mdl:nack@reg", "lis3mdl:nack@from=2h", "lis3mdl:nack@count=0",
-                          "lis3mdl:nack@from=2s,to=1s", "lis3mdl:nack@to=1s,for=2s", "lis3mdl:nack@colour=red"}) {
+                          "lis3mdl:nack@from=2s,to=1s", "lis3mdl:nack@to=1s,for=2s", "lis3mdl:nack@colour=red",
+                          // beyond a year: llround undefined, from + for overflowing (tests/fuzz)
+                          "lis3mdl:nack@from=9e12s,for=9e12s", "lis3mdl:nack@from=1e300", "lis3mdl:nack@to=-1e300"}) {
     EXPECT_FALSE(sim::parse_fault_spec(bad, f, err)) << bad;
     EXPECT_FALSE(err.empty()) << bad;
   }

@@ -7,6 +7,8 @@
 namespace sim {
 namespace {
 
+constexpr double kMaxTime_s = 366.0 * 86400.0;
+
 bool parse_time(const std::string& v, std::int64_t& us) {
   char* end = nullptr;
   const double x = std::strtod(v.c_str(), &end);
@@ -17,6 +19,8 @@ bool parse_time(const std::string& v, std::int64_t& us) {
   else if (unit == "ms") scale = 1e3;
   else if (unit == "us") scale = 1.0;
   else return false;
+  // At most kMaxTime_s (a year): beyond it llround is undefined and from + for overflows.
+  if (!(std::fabs(x * scale) <= kMaxTime_s * 1e6)) return false;
   us = static_cast<std::int64_t>(std::llround(x * scale));
   return true;
 }

@@ -68,26 +68,41 @@ bool RecordingReader::fail(const std::string& msg) {
 bool RecordingReader::read_line(std::string& out) {
   out.clear();
   auto* gz = static_cast<gzFile>(gz_);
-  char chunk[512];
   for (;;) {
-    if (gzgets(gz, chunk, sizeof chunk) == nullptr) {
+    const auto nl = rbuf_.find('\n', rpos_);
+    if (nl != std::string::npos || rbuf_eof_) {
+      const std::size_t end = nl != std::string::npos ? nl : rbuf_.size();
+      if (nl == std::string::npos && rpos_ == end) return false;  // clean end of file
+      out.assign(rbuf_, rpos_, end - rpos_);
+      rpos_ = nl != std::string::npos ? nl + 1 : end;
+      ++line_;
+      if (!out.empty() && out.back() == '\r') out.pop_back();
+      // A NUL byte is no text (binary data, or a zero-filled tail after a power loss): refuse
+      // the file rather than read the line short.
+      if (out.find('\0') != std::string::npos) return fail("NUL byte in the line (binary data?)");
+      return true;
+    }
+    // Refill: keep the unread part of the current line, append the next block.
+    rbuf_.erase(0, rpos_);
+    rpos_ = 0;
+    char chunk[1 << 14];
+    const int n = gzread(gz, chunk, sizeof chunk);
+    if (n < 0) {
+      int errnum = 0;
+      const char* msg = gzerror(gz, &errnum);
+      ++line_;
+      return fail(std::string("read error (truncated or corrupt gzip?): ") + msg);
+    }
+    if (n == 0) {
       int errnum = 0;
       const char* msg = gzerror(gz, &errnum);
       if (errnum != Z_OK && errnum != Z_STREAM_END) {
         ++line_;
         return fail(std::string("read error (truncated or corrupt gzip?): ") + msg);
       }
-      if (out.empty()) return false;  // clean end of file
-      ++line_;
-      return true;  // last line without a newline
+      rbuf_eof_ = true;
     }
-    out.append(chunk);
-    if (!out.empty() && out.back() == '\n') {
-      out.pop_back();
-      if (!out.empty() && out.back() == '\r') out.pop_back();
-      ++line_;
-      return true;
-    }
+    rbuf_.append(chunk, static_cast<std::size_t>(n));
   }
 }
 
@@ -96,6 +111,9 @@ bool RecordingReader::open(const std::string& path) {
   line_ = 0;
   failed_ = false;
   have_prev_t_ = false;
+  rbuf_.clear();
+  rpos_ = 0;
+  rbuf_eof_ = false;
   gz_ = gzopen(path.c_str(), "rb");
   if (gz_ == nullptr) return fail(std::string("cannot open: ") + std::strerror(errno));
   gzbuffer(static_cast<gzFile>(gz_), 1 << 16);

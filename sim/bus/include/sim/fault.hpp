@@ -13,7 +13,7 @@
 //          | to=TIME | for=TIME   end (absolute in the same base) or duration
 //          | count=N      at most N affected transfers (nack/timeout/buserror)
 //          | value=0xNN   wrongid: the identity value read
-//   TIME  := number with unit s | ms | us (default s), e.g. 2.5s, 300ms
+//   TIME  := number with unit s | ms | us (default s), e.g. 2.5s, 300ms; at most a year
 // Example: lis3mdl:nack@reg=0x28,from=2.0s,count=10
 #pragma once
 

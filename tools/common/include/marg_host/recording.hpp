@@ -79,6 +79,9 @@ class RecordingReader {
   bool failed_ = false;
   ReadError error_;
   std::string buf_;
+  std::string rbuf_;       // bytes read from the file, not yet returned as lines
+  std::size_t rpos_ = 0;   // start of the next line in rbuf_
+  bool rbuf_eof_ = false;  // the file has no more bytes
   std::vector<double> values_;
 };
 
