@@ -41,6 +41,6 @@ function(marg_add_fuzzer name)
 endfunction()
 
 marg_add_fuzzer(decoder RUNS 20000 SOURCES fuzz_decoder.cpp LIBS marg_proto)
-marg_add_fuzzer(recording RUNS 2000 SOURCES fuzz_recording.cpp LIBS marg_host)
+marg_add_fuzzer(recording RUNS 2000 SOURCES fuzz_recording.cpp LIBS marg_formats)
 marg_add_fuzzer(scenario_spec RUNS 300 SOURCES fuzz_scenario_spec.cpp LIBS marg_scenario)
 marg_add_fuzzer(fault_spec RUNS 20000 SOURCES fuzz_fault_spec.cpp LIBS marg_sim_bus)
