@@ -14,3 +14,8 @@ target_link_libraries(marg_node_rig_fixed PUBLIC marg_app_fixed marg_proto marg_
 # The output links (serial/pty/file via hal/linux's termios sink, TCP) are node-sim's only.
 add_executable(node-sim node_sim.cpp link.cpp)
 target_link_libraries(node-sim PRIVATE marg_node_rig marg_hal_linux marg_warnings)
+
+# marg-soak: the same assembly for hours of simulated time with random faults (tools/soak;
+# ctest runs 10 simulated minutes, label soak).
+add_executable(marg-soak soak.cpp)
+target_link_libraries(marg-soak PRIVATE marg_node_rig marg_scenario marg_warnings)
