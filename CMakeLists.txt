@@ -19,6 +19,8 @@ option(MARG_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" 
 option(MARG_FUZZ "Build tests/fuzz as libFuzzer binaries (clang; implies MARG_SANITIZE)" OFF)
 set(MARG_BROAD_DIR "${PROJECT_SOURCE_DIR}/../shared/data/broad" CACHE PATH
     "Folder with the BROAD trials for the full-data tests (skipped where absent)")
+set(MARG_TYREX_DIR "${CMAKE_SOURCE_DIR}/../shared/data/tyrex" CACHE PATH
+    "Folder with the TYREX smartphone trials for the full-data tests (skipped where absent; never copied into the repository)")
 
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
 include(MargWarnings)
