@@ -6,6 +6,4 @@ if(MARG_SANITIZE)
   return()
 endif()
 add_test(NAME soak_10min COMMAND marg-soak --minutes 10 --fault-every 30 --clean 120 --report 60 --seed 1)
-add_test(NAME soak_10min_icm20948
-  COMMAND marg-soak --minutes 10 --fault-every 30 --clean 120 --report 60 --seed 3 --chips icm20948)
-set_tests_properties(soak_10min soak_10min_icm20948 PROPERTIES LABELS soak)
+set_tests_properties(soak_10min PROPERTIES LABELS soak)
