@@ -9,7 +9,7 @@ MARG_DEPS=(
   gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib libnewlib-arm-none-eabi qemu-system-arm
   socat chromium libjs-three fonts-dejavu-core
   python3 bsdextrautils  # tools/table1; `column` in tools/main-job
-  clang  # tools/test-all: the cores and the fixed golden under a second compiler
+  clang libclang-rt-14-dev  # the cores and fixed golden under a second compiler (tools/test-all); libFuzzer + sanitizer runtimes for the `fuzz` preset (tests/fuzz)
   nlohmann-json3-dev     # calibration JSON (marg-calibrate, marg-eval --calibration)
   pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib  # the Python module marg, its tests, examples/python
   libsystemd-dev  # sd-bus: marg-recv --ble talks to BlueZ over D-Bus
