@@ -188,7 +188,7 @@ py::class_<S> bind_settings(py::module_& m, const char* type, const Table<S>& ta
 }
 
 // A field added to a settings struct must be added to its table here (the sizes catch it).
-static_assert(sizeof(marg::AgofSettings) == 104, "AgofSettings changed: update agof_table() in python/src/marg_module.cpp");
+static_assert(sizeof(marg::AgofSettings) == 152, "AgofSettings changed: update agof_table() in python/src/marg_module.cpp");
 static_assert(sizeof(marg::GdaSettings) == 20, "GdaSettings changed: update gda_table() in python/src/marg_module.cpp");
 static_assert(sizeof(marg::KfSettings) == 48, "KfSettings changed: update kf_table() in python/src/marg_module.cpp");
 static_assert(sizeof(marg::FqaSettings) == 12, "FqaSettings changed: update fqa_table() in python/src/marg_module.cpp");
@@ -224,6 +224,18 @@ const Table<marg::AgofSettings>& agof_table() {
           real<S>("acc_range_m_s2", &S::acc_range_m_s2, R::NonNegative),
           real<S>("mag_range_uT", &S::mag_range_uT, R::NonNegative),
           real<S>("max_bias_rad_s", &S::max_bias_rad_s, R::NonNegative),
+          real<S>("max_gyro_rad_s", &S::max_gyro_rad_s, R::NonNegative),
+          real<S>("max_acc_m_s2", &S::max_acc_m_s2, R::NonNegative),
+          real<S>("max_mag_uT", &S::max_mag_uT, R::NonNegative),
+          real<S>("recover_angle_rad", &S::recover_angle_rad, R::NonNegative),
+          real<S>("recover_time_s", &S::recover_time_s, R::NonNegative),
+          flag<S>("use_mag", &S::use_mag),
+          real<S>("imu_after_s", &S::imu_after_s, R::NonNegative),
+          flag<S>("field_window", &S::field_window),
+          real<S>("field_consistent_s", &S::field_consistent_s, R::NonNegative),
+          real<S>("field_dip_tol_rad", &S::field_dip_tol_rad, R::NonNegative),
+          real<S>("heading_beta", &S::heading_beta, R::NonNegative),
+          flag<S>("mag_heading_only", &S::mag_heading_only),
       },
       {
           Choice<S>{"fusion",
