@@ -264,9 +264,9 @@ int run_node(const char* path, int argc, char** argv) {
     if (!faults[i].relative) (void)models[faults[i].device]->faults().add(faults[i].fault);
   const hal::Status st = node->start();
   if (st != hal::Status::Ok) {
-    if (node.startup().filter == hal::Status::Unsupported) {
+    if (node->startup().filter == hal::Status::Unsupported) {
       sh::write0("node: start-up refused: ");
-      sh::write0(node.startup().filter_refusal);
+      sh::write0(node->startup().filter_refusal);
       sh::write0("\n");
       return 4;
     }
