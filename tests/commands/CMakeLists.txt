@@ -31,4 +31,10 @@ if(MARG_ARM_CXX AND MARG_QEMU_ARM)
   set_tests_properties(commands_qemu_uart_rx PROPERTIES LABELS "commands;qemu" TIMEOUT 180
     FIXTURES_REQUIRED "qemu_images;qemu_data"
     ENVIRONMENT "MARG_ARM_BUILD_DIR=${_arm_dir};MARG_QEMU_WORK=${CMAKE_BINARY_DIR}/tests/qemu/work")
+  # Disabled: QEMU delivers the serial input (one byte per main-loop turn) more slowly than the
+  # guest replays its 3 s recording on an idle host (0.2 s wall), so 0-6 of the 6 commands arrive,
+  # run to run (measured with -icount shift=0, with align=on and without -icount). It passed only
+  # under load. To re-enable it the guest must wait for the downlink (a replay that holds its
+  # clock until the RX ring has been quiet), not the test for luck.
+  set_tests_properties(commands_qemu_uart_rx PROPERTIES DISABLED TRUE)
 endif()
