@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <thread>
 
@@ -81,6 +82,12 @@ hal::Status TcpSink::write(hal::ConstBytes data) {
   return hal::Status::Ok;
 }
 
+std::int64_t LinkSink::wall_ns_at(std::int64_t v_us) const {
+  const double wall_us = static_cast<double>(v_us - v0_us_) / (speed_ * (1.0 + ppm_ * 1e-6));
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(w0_.time_since_epoch()).count() +
+         static_cast<std::int64_t>(std::llround(wall_us * 1e3));
+}
+
 void LinkSink::pace() {
   if (speed_ > 0.0) {
     const std::int64_t v = clock_.now_us();
@@ -90,8 +97,7 @@ void LinkSink::pace() {
       v0_us_ = v;
       w0_ = w;
     } else {
-      const auto due = w0_ + std::chrono::microseconds(
-                                 static_cast<std::int64_t>(static_cast<double>(v - v0_us_) / speed_));
+      const auto due = std::chrono::steady_clock::time_point(std::chrono::nanoseconds(wall_ns_at(v)));
       if (due > w) std::this_thread::sleep_until(due);
     }
   }
@@ -100,7 +106,20 @@ void LinkSink::pace() {
 hal::Status LinkSink::write(hal::ConstBytes data) {
   if (dead_) return last_error_;
   pace();
+  if (speed_ > 0.0 && jitter_mean_us_ > 0.0) {
+    // Exponential latency by inversion, u in [0, 1) from the top 53 bits: the same numbers
+    // for a seed on every platform.
+    const double u = static_cast<double>(rng_() >> 11) * (1.0 / 9007199254740992.0);
+    const double lat_us = -jitter_mean_us_ * std::log1p(-u);
+    auto due = std::chrono::steady_clock::time_point(std::chrono::nanoseconds(wall_ns_at(clock_.now_us()))) +
+               std::chrono::nanoseconds(static_cast<std::int64_t>(lat_us * 1e3));
+    if (due < send_due_) due = send_due_;  // a FIFO link: never ahead of the frame before
+    send_due_ = due;
+    if (due > std::chrono::steady_clock::now()) std::this_thread::sleep_until(due);
+  }
   const hal::Status s = inner_.write(data);
+  last_sent_ns_ = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                      std::chrono::steady_clock::now().time_since_epoch()).count();
   if (s == hal::Status::Ok) {
     failures_in_row_ = 0;
     bytes_ += data.size();

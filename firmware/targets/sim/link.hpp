@@ -1,11 +1,15 @@
 // node-sim's output links beyond --out: a TCP client socket as a hal::ByteSink (the termios /
 // pty / file sink is hal::lnx::SerialSink), and a wrapper that paces the writes to wall time
 // (--speed) and declares the link dead after repeated failures, so a run with nobody reading
-// ends instead of waiting out every write's timeout.
+// ends instead of waiting out every write's timeout. The pacing also plays the node's clock
+// error against the wall clock (--clock-ppm: the node's µs run fast or slow) and a link
+// latency with seeded jitter (--latency-jitter-us), so receivers' clock alignment can be
+// checked against the truth (wall_ns_at()).
 #pragma once
 
 #include <chrono>
 #include <cstdint>
+#include <random>
 #include <string>
 
 #include "hal/byte_sink.hpp"
@@ -43,6 +47,21 @@ class LinkSink final : public hal::ByteSink {
   /// it; the downlink's reads do it too, so a node that sends nothing (stream off) still
   /// runs at the recording's pace.
   void pace();
+  /// The node's clock runs ppm fast (negative: slow) against the wall clock: a virtual µs
+  /// lasts 1 / (speed · (1 + ppm·1e-6)) wall µs. Needs speed > 0.
+  void set_clock_ppm(double ppm) { ppm_ = ppm; }
+  /// Every write is held back by a latency drawn from an exponential distribution of this
+  /// mean (µs), seeded; a write never overtakes the one before it (a FIFO link). Needs speed > 0.
+  void set_latency_jitter(double mean_us, std::uint64_t seed) {
+    jitter_mean_us_ = mean_us;
+    rng_.seed(seed);
+  }
+  /// The wall time (steady_clock, ns since its epoch) at which the virtual instant v_us
+  /// happens: the truth a receiver's clock alignment should find. Valid once pacing started.
+  [[nodiscard]] std::int64_t wall_ns_at(std::int64_t v_us) const;
+  /// The wall time (steady_clock ns) at which the last write went out.
+  [[nodiscard]] std::int64_t last_sent_ns() const { return last_sent_ns_; }
+  [[nodiscard]] bool started() const { return started_; }
   [[nodiscard]] bool dead() const { return dead_; }
   [[nodiscard]] std::uint64_t bytes() const { return bytes_; }
   [[nodiscard]] std::uint32_t failures() const { return failures_total_; }
@@ -53,6 +72,11 @@ class LinkSink final : public hal::ByteSink {
   VirtualClock& clock_;
   double speed_;
   std::uint32_t max_failures_;
+  double ppm_ = 0.0;
+  double jitter_mean_us_ = 0.0;
+  std::mt19937_64 rng_{1};
+  std::chrono::steady_clock::time_point send_due_{};  ///< the last write's departure (FIFO)
+  std::int64_t last_sent_ns_ = 0;
   bool started_ = false;
   std::int64_t v0_us_ = 0;
   std::chrono::steady_clock::time_point w0_{};

@@ -10,10 +10,17 @@
 //            [--format binary|text] [--node-id N] [--raw] [--bias]
 //            [--serial PATH [--baud N] | --serial-file FILE | --tcp HOST:PORT] [--speed X]
 //            [--write-timeout MS] [--commands FILE] [--replies FILE] [--fifo]
+//            [--clock-offset-us US] [--clock-ppm PPM] [--latency-jitter-us US] [--latency-seed N]
+//            [--truth FILE]
+// The node's clock (its frames' stamps) can start at an offset and, against the wall clock of
+// a paced link, run fast or slow; the link can add a seeded latency. --truth then writes,
+// per frame sent, the wall instant its stamp stands for: what a receiver's alignment of the
+// node's clock to its own should find.
 // Commands (docs/protocol.md section 11) come from the link (the pty/tty or the TCP socket
 // is read too) and from a --commands script of "<seconds> <command>" lines; replies to the
 // script's commands (and any others) are printed on stderr or written to --replies.
 // SPEC syntax: sim/bus/include/sim/fault.hpp (e.g. lis3mdl:nack@reg=0x28,from=2.0s,count=10).
+#include <cinttypes>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -33,6 +40,37 @@ bool parse_ul(const std::string& s, unsigned long max, unsigned long& v) {
   v = std::strtoul(s.c_str(), &end, 0);
   return end != s.c_str() && *end == '\0' && v <= max;
 }
+
+bool parse_num(const std::string& s, double lo, double hi, double& v) {
+  char* end = nullptr;
+  v = std::strtod(s.c_str(), &end);
+  return end != s.c_str() && *end == '\0' && v >= lo && v <= hi;
+}
+
+/// Between the node and its paced link: notes every frame that went out (decoded from the
+/// bytes written) with the wall time it left, for --truth.
+class TruthSink final : public hal::ByteSink {
+ public:
+  struct Sent {
+    std::uint8_t node;
+    std::uint32_t seq;
+    std::uint32_t t_wire_us;
+    std::int64_t sent_ns;
+  };
+  explicit TruthSink(sim::LinkSink& link) : link_(link) {}
+  hal::Status write(hal::ConstBytes data) override {
+    const hal::Status s = link_.write(data);
+    if (s == hal::Status::Ok)
+      dec_.feed(data, [&](const proto::Frame& f) { sent_.push_back({f.node_id, f.seq, f.t_us, link_.last_sent_ns()}); });
+    return s;
+  }
+  [[nodiscard]] const std::vector<Sent>& sent() const { return sent_; }
+
+ private:
+  sim::LinkSink& link_;
+  proto::Decoder dec_;
+  std::vector<Sent> sent_;
+};
 
 int usage() {
   std::fprintf(stderr,
@@ -58,6 +96,15 @@ int usage() {
                "  --replies    write '<seconds> <reply line>' per reply there (default: stderr)\n"
                "  --fifo       read the accelerometer/gyro through its FIFO (every sample batched while\n"
                "               the node was late is fed in order); default: one sample per data-ready edge\n"
+               "  --clock-offset-us US  the node's us counter at the recording start (default 0; the\n"
+               "               32-bit stamp on the wire wraps every 2^32 us)\n"
+               "  --clock-ppm PPM  the node's clock runs PPM fast (negative: slow) against the wall\n"
+               "               clock of the link, |PPM| <= 1000 (needs --speed > 0)\n"
+               "  --latency-jitter-us US  each frame held back by an exponential latency of mean US,\n"
+               "               in order (a frame never overtakes the one before); needs --speed > 0\n"
+               "  --latency-seed N  seed of that latency (default 1)\n"
+               "  --truth FILE  per frame sent on the link: node,seq,node_us,true_s,sent_s — the raw\n"
+               "               stamp, the wall instant it stands for and when it left (steady clock, s)\n"
                "  (--out or a link is required)\n"
                "  SPEC := DEVICE:KIND[@key=value,...]\n"
                "    DEVICE lsm6dsox|lis3mdl (chip set lsm6dsox+lis3mdl), icm20948|ak09916 (icm20948)\n"
@@ -74,7 +121,9 @@ int usage() {
 
 int main(int argc, char** argv) {
   std::string recording, out_path, chips = "lsm6dsox+lis3mdl", cal_path, serial_path, tcp_addr, storage_path;
-  std::string commands_path, replies_path;
+  std::string commands_path, replies_path, truth_path;
+  double clock_ppm = 0.0, jitter_us = 0.0;
+  unsigned long long clock_offset_us = 0, latency_seed = 1;
   unsigned long baud = 115200, write_timeout_ms = 5000;
   double speed = 0.0;
   bool serial_file = false;  // --serial-file: a regular file may be created
@@ -121,6 +170,16 @@ int main(int argc, char** argv) {
       speed = std::strtod(v.c_str(), &end);
       if (end == v.c_str() || *end != '\0' || !(speed >= 0.0)) return usage();
     }
+    else if (a == "--clock-ppm") { if (!value(v) || !parse_num(v, -1000.0, 1000.0, clock_ppm)) return usage(); }
+    else if (a == "--latency-jitter-us") { if (!value(v) || !parse_num(v, 0.0, 1e6, jitter_us)) return usage(); }
+    else if (a == "--clock-offset-us" || a == "--latency-seed") {
+      if (!value(v)) return usage();
+      char* end = nullptr;
+      const unsigned long long x = std::strtoull(v.c_str(), &end, 0);
+      if (end == v.c_str() || *end != '\0' || v[0] == '-' || x > (1ull << 62)) return usage();
+      (a == "--latency-seed" ? latency_seed : clock_offset_us) = x;
+    }
+    else if (a == "--truth") { if (!value(truth_path)) return usage(); }
     else if (a == "--chip-error") {
       if (!value(v)) return usage();
       std::string err;
@@ -152,6 +211,15 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "node-sim: --serial and --tcp: choose one\n");
     return 2;
   }
+  if ((clock_ppm != 0.0 || jitter_us > 0.0) && !(speed > 0.0)) {
+    std::fprintf(stderr, "node-sim: --clock-ppm and --latency-jitter-us act against the wall clock: they need --speed > 0\n");
+    return 2;
+  }
+  if (!truth_path.empty() && (!(speed > 0.0) || (serial_path.empty() && tcp_addr.empty()) ||
+                              config.output.format != app::OutputFormat::Binary)) {
+    std::fprintf(stderr, "node-sim: --truth needs a link (--serial, --serial-file or --tcp), --speed > 0 and binary frames\n");
+    return 2;
+  }
   if (!sim::valid_chip_set(chips)) {
     std::fprintf(stderr, "node-sim: unknown chip set '%s'\n", chips.c_str());
     return 2;
@@ -181,6 +249,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   sim::Rig rig(chips);
+  rig.time_offset_us = static_cast<std::int64_t>(clock_offset_us);
   if (have_chip_errors) rig.set_chip_errors(chip_errors);
   if (!storage_path.empty() && !rig.storage.attach_file(storage_path)) {
     std::fprintf(stderr, "node-sim: cannot read storage '%s'\n", storage_path.c_str());
@@ -227,7 +296,14 @@ int main(int argc, char** argv) {
     have_link_in = true;
   }
   std::unique_ptr<sim::LinkSink> link;
-  if (transport != nullptr) link = std::make_unique<sim::LinkSink>(*transport, rig.clock, speed);
+  if (transport != nullptr) {
+    link = std::make_unique<sim::LinkSink>(*transport, rig.clock, speed);
+    link->set_clock_ppm(clock_ppm);
+    link->set_latency_jitter(jitter_us, latency_seed);
+  }
+  std::unique_ptr<TruthSink> truth;
+  if (link && !truth_path.empty()) truth = std::make_unique<TruthSink>(*link);
+  hal::ByteSink* node_link = truth ? static_cast<hal::ByteSink*>(truth.get()) : link.get();
 
   sim::ScriptSource script(rig.clock, script_cmds, config.output.format == app::OutputFormat::Text);
   sim::ChainSource downlink(script_cmds.empty() ? nullptr : &script, have_link_in ? &link_in : nullptr);
@@ -239,7 +315,7 @@ int main(int argc, char** argv) {
 
   sim::RunResult res;
   std::string err;
-  const bool ok = sim::run_recording(rig, rec, faults, config, res, err, link.get(),
+  const bool ok = sim::run_recording(rig, rec, faults, config, res, err, node_link,
                                      any_downlink ? dl : nullptr,
                                      script_cmds.empty() ? nullptr : &script);
   if (!ok) std::fprintf(stderr, "node-sim: %s\n", err.c_str());
@@ -255,6 +331,36 @@ int main(int argc, char** argv) {
   }
   if (replies != stderr) write_ok = std::fclose(replies) == 0;
 
+  if (truth) {
+    // The stamp of each frame, unwrapped, is origin + (data-ready time on the node's clock):
+    // the wall instant of that virtual time is the truth.
+    std::FILE* f = std::fopen(truth_path.c_str(), "w");
+    if (f == nullptr) {
+      std::fprintf(stderr, "node-sim: cannot write '%s'\n", truth_path.c_str());
+      return 1;
+    }
+    std::fprintf(f, "node,seq,node_us,true_s,sent_s\n");
+    const std::int64_t origin = res.t0_us - rig.time_offset_us;
+    // The first stamp's wrap count: the one nearest the offset (the counter at the start).
+    std::int64_t ext = 0;
+    std::uint32_t prev = 0;
+    bool first = true;
+    for (const TruthSink::Sent& x : truth->sent()) {
+      if (first) {
+        const std::int64_t wrap = std::int64_t(1) << 32;
+        ext = (rig.time_offset_us / wrap) * wrap + x.t_wire_us;
+        if (ext < rig.time_offset_us - wrap / 2) ext += wrap;
+        first = false;
+      } else {
+        ext += static_cast<std::int32_t>(x.t_wire_us - prev);
+      }
+      prev = x.t_wire_us;
+      std::fprintf(f, "%u,%" PRIu32 ",%" PRIu32 ",%.9f,%.9f\n", static_cast<unsigned>(x.node), x.seq, x.t_wire_us,
+                   static_cast<double>(link->wall_ns_at(origin + ext)) * 1e-9, static_cast<double>(x.sent_ns) * 1e-9);
+    }
+    write_ok = std::fclose(f) == 0 && write_ok;
+  }
+
   std::size_t written = 0;
   if (!out_path.empty()) {
     std::FILE* f = std::fopen(out_path.c_str(), "w");
@@ -263,9 +369,12 @@ int main(int argc, char** argv) {
       return 1;
     }
     std::fprintf(f, "t,qw,qx,qy,qz\n");
+    // t from the recording start whatever --clock-offset-us: the rows are unwrapped from the
+    // first wire stamp (the offset modulo 2^32 plus the first row's time).
+    const std::int64_t out_shift = static_cast<std::int64_t>(clock_offset_us % (1ull << 32));
     for (const sim::OutRow& r : res.rows) {
       if (r.flags & app::nflag::kNotInitialised) continue;
-      std::fprintf(f, "%.6f,%.6f,%.6f,%.6f,%.6f\n", static_cast<double>(r.t_us) * 1e-6, r.q[0], r.q[1],
+      std::fprintf(f, "%.6f,%.6f,%.6f,%.6f,%.6f\n", static_cast<double>(r.t_us - out_shift) * 1e-6, r.q[0], r.q[1],
                    r.q[2], r.q[3]);
       ++written;
     }

@@ -253,7 +253,7 @@ bool run_recording(Rig& rig, const marg_host::Recording& rec, const std::vector<
   // earliest, so relative fault times mean "seconds into the recording".
   const std::int64_t now = rig.clock.now_us();
   t0 = now < kReplayOriginUs ? kReplayOriginUs : (now / 1000 + 1) * 1000;
-  node.set_time_origin(t0);
+  node.set_time_origin(t0 - rig.time_offset_us);
   node.set_downlink(downlink);
   if (script != nullptr) script->set_origin(t0);
   for (const FaultSpec& f : faults) {
@@ -297,7 +297,7 @@ bool run_recording(Rig& rig, const marg_host::Recording& rec, const std::vector<
       node_p = &*node_box;
       const hal::Status st2 = node_p->start();
       (void)st2;  // a failed restart shows in the counters and flags of what follows
-      node_p->set_time_origin(t0);
+      node_p->set_time_origin(t0 - rig.time_offset_us);
       node_p->set_downlink(downlink);
     }
   }

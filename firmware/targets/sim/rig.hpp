@@ -37,6 +37,9 @@ class Rig {
 
   VirtualClock clock;
   VirtualBus bus;
+  /// The node's µs counter at the recording start (node-sim --clock-offset-us): its frames'
+  /// stamps are offset + µs since then, modulo 2^32 on the wire.
+  std::int64_t time_offset_us = 0;
   MemStorage storage;
   std::unique_ptr<drivers::ImuDriver> imu;
   std::unique_ptr<drivers::MagDriver> mag;

@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# node-sim's clock error and link latency (--clock-offset-us, --clock-ppm, --latency-jitter-us,
+# --truth): the frames' stamps start at the offset and wrap at 2^32, the truth file lists every
+# frame on the link, its stamps run PPM fast against the wall instants they stand for, and
+# every frame left after its instant, by the latency asked for on average. The options that
+# act against the wall clock are refused without --speed.
+source "$(dirname "$0")/e2e_lib.sh"
+: "${MARG_SCENARIO:?}"
+need python3
+"$MARG_SCENARIO" --name static --seed 1 --duration 2 --rate 200 --out "$T/rec.csv" 2>"$T/scenario.err"
+# The counter starts 1 s before its wrap: it wraps 1 s into the stream.
+OFFSET=$(( (1 << 32) - 1000000 ))
+"$NODE_SIM" --recording "$T/rec.csv" --serial-file "$T/stream.bin" --speed 1 --node-id 5 --out "$T/sim.csv" \
+  --clock-offset-us $OFFSET --clock-ppm 80 --latency-jitter-us 500 --latency-seed 7 --truth "$T/truth.csv" \
+  2>"$T/sim.err" || fail "node-sim failed"
+"$MARG_RECV" --serial "$T/stream.bin" --out-all "$T/all.csv" --quiet 2>"$T/recv.err" || fail "marg-recv failed"
+python3 - "$T" $OFFSET <<'EOF' || fail "truth check"
+import csv, sys
+d, offset = sys.argv[1], int(sys.argv[2])
+truth = list(csv.DictReader(open(d + "/truth.csv")))
+frames = list(csv.DictReader(open(d + "/all.csv")))
+assert len(truth) == len(frames) > 350, (len(truth), len(frames))
+for t, f in zip(truth, frames):
+    assert t["node"] == f["node"] == "5" and t["seq"] == f["seq"], (t, f)
+# marg-recv unwraps from the first stamp: the same count as the raw stamps, modulo 2^32.
+assert all((int(f["t_us"]) - int(t["node_us"])) % (1 << 32) == 0 for t, f in zip(truth, frames))
+raw = [int(t["node_us"]) for t in truth]
+assert raw[0] == offset, raw[0]
+wraps = [i for i in range(1, len(raw)) if raw[i] < raw[i - 1]]
+assert len(wraps) == 1 and abs(wraps[0] - 200) <= 1, wraps  # 200 Hz, 1 s in
+# Drift: stamps (unwrapped) against the true instants, over the whole run.
+un = [r + (1 << 32) * (i >= wraps[0]) for i, r in enumerate(raw)]
+ts = [float(t["true_s"]) for t in truth]
+ppm = ((un[-1] - un[0]) * 1e-6 / (ts[-1] - ts[0]) - 1) * 1e6
+assert abs(ppm - 80) < 0.5, ppm
+lat = [float(t["sent_s"]) - ts[i] for i, t in enumerate(truth)]
+mean = sum(lat) / len(lat)
+assert min(lat) >= 0, min(lat)
+assert 0.4e-3 < mean < 5e-3, mean
+print(f"frames {len(truth)}, wrap at frame {wraps[0]}, drift {ppm:.3f} ppm, latency mean {mean*1e3:.3f} ms, min {min(lat)*1e3:.3f} ms")
+EOF
+# --out keeps t from the recording start whatever the offset.
+head -2 "$T/sim.csv" | tail -1 | grep -q '^0\.0' || fail "--out does not start at 0: $(head -2 "$T/sim.csv" | tail -1)"
+rc=0; "$NODE_SIM" --recording "$T/rec.csv" --out "$T/x.csv" --clock-ppm 80 2>"$T/refuse.err" || rc=$?
+expect_eq "$rc" 2 "--clock-ppm without --speed: exit status"
+grep -q "need --speed > 0" "$T/refuse.err" || fail "no reason for the refusal"
+rc=0; "$NODE_SIM" --recording "$T/rec.csv" --out "$T/x.csv" --speed 1 --clock-ppm 1001 2>/dev/null || rc=$?
+expect_eq "$rc" 2 "--clock-ppm 1001: exit status"
+echo "PASS: node-sim clock offset, wrap, drift and link latency against its truth file"
