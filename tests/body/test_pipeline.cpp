@@ -75,6 +75,59 @@ TEST(BodyAlign, OneHourAt100PpmWithLatencyOutliersWithin1Ms) {
   }
 }
 
+// The live map (marg-recv's): each pair's stamp from the pairs up to it, over one hour at
+// ±100 ppm with the same latency outliers and a wrap.
+TEST(BodyAlign, LiveTrackerOneHourAt100PpmWithin1Ms) {
+  for (double ppm : {100.0, -100.0}) {
+    std::vector<std::uint32_t> raw;
+    std::vector<double> host, t;
+    make_pairs(3600.0, 10.0, 4000.0, ppm, ppm > 0 ? 3u : 4u, raw, host, t);
+    ClockTracker tr;
+    double worst = 0.0, worst_after_10s = 0.0;
+    for (std::size_t i = 0; i < raw.size(); ++i) {
+      const double e = std::fabs(tr.add(raw[i], host[i]) - (t[i] + 0.001));
+      worst = std::max(worst, e);
+      if (t[i] >= 10.0) worst_after_10s = std::max(worst_after_10s, e);
+    }
+    std::printf("ppm %+.0f: live map error worst %.3f ms (after 10 s %.3f ms); reported residual worst %.3f ms, "
+                "rms %.3f ms, last window %.3f ms; drift %+.2f ppm, %u resets\n",
+                ppm, worst * 1e3, worst_after_10s * 1e3, tr.worst_ms(), tr.rms_ms(), tr.residual_ms(),
+                tr.fit().drift_ppm(), tr.resets());
+    EXPECT_TRUE(tr.fitted());
+    EXPECT_EQ(tr.resets(), 0u);  // the wrap is not a restart
+    EXPECT_NEAR(tr.fit().drift_ppm(), ppm, 1.0);
+    EXPECT_LT(worst_after_10s, 1e-3);
+    // What it reports is the earliest arrival of each second against the map: with 10 frames
+    // a second and 2 ms mean jitter, a few tenths of a ms, and it covers the true error.
+    EXPECT_LT(tr.worst_ms(), 3.0);
+    EXPECT_GT(tr.chunks(), 3500u);
+  }
+}
+
+// A node that restarts (its stamps step back) starts the map again; so does a stamp that
+// jumps ahead of the arrivals (`time set`). Until the new map has a rate, stamps use the
+// offset only.
+TEST(BodyAlign, LiveTrackerRestartsOnAClockStep) {
+  std::vector<std::uint32_t> raw;
+  std::vector<double> host, t;
+  make_pairs(30.0, 100.0, 100.0, 50.0, 5u, raw, host, t);
+  ClockTracker tr;
+  for (std::size_t i = 0; i < raw.size(); ++i) (void)tr.add(raw[i], host[i]);
+  ASSERT_TRUE(tr.fitted());
+  EXPECT_EQ(tr.resets(), 0u);
+  // Restarted: the counter from 0 again, 1 s later.
+  double e = tr.add(0u, host.back() + 1.0);
+  EXPECT_EQ(tr.resets(), 1u);
+  EXPECT_FALSE(tr.fitted());
+  EXPECT_NEAR(e, host.back() + 1.0, 1e-9);  // the first pair of a new map: stamped at its arrival
+  for (int k = 1; k <= 500; ++k) e = tr.add(static_cast<std::uint32_t>(k * 10000), host.back() + 1.0 + k * 0.01 + 0.0005);
+  EXPECT_TRUE(tr.fitted());
+  EXPECT_NEAR(e, host.back() + 6.0, 1e-3);
+  // Ahead of the arrivals by more than a second: started again.
+  (void)tr.add(500u * 10000u + 5000000u, host.back() + 6.01);
+  EXPECT_EQ(tr.resets(), 2u);
+}
+
 TEST(BodyAlign, RefusesWhatIsNotOneClock) {
   std::vector<double> n{0, 1, 2, 3, 4, 5, 6, 7, 8, 9}, h{0, 1.01, 2.02, 3.03, 4.04, 5.05, 6.06, 7.07, 8.08, 9.09};
   ClockFit f;
