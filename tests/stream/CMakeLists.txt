@@ -16,13 +16,13 @@ set(_stream_e2e_env
   RELAY=$<TARGET_FILE:stream-relay> CSV_COMPARE=$<TARGET_FILE:stream-csv-compare>
   MARG_SCENARIO=$<TARGET_FILE:marg-scenario>
   RECORDING=${CMAKE_SOURCE_DIR}/tests/data/broad_01_first70s.csv.gz)
-foreach(t pty_binary pty_text pty_corrupt tcp_two_nodes browser browser_cal serial_target node_clock)
+foreach(t pty_binary pty_text pty_corrupt tcp_two_nodes browser browser_cal serial_target node_clock tcp_clock)
   add_test(NAME stream_e2e_${t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e_${t}.sh)
   set_tests_properties(stream_e2e_${t} PROPERTIES LABELS e2e TIMEOUT 120
     ENVIRONMENT "${_stream_e2e_env}")
 endforeach()
 # node-sim's clock error and link latency: what the body slice's alignment is checked against.
-set_tests_properties(stream_e2e_node_clock PROPERTIES LABELS "e2e;body")
+set_tests_properties(stream_e2e_node_clock stream_e2e_tcp_clock PROPERTIES LABELS "e2e;body")
 # The live page's calibration panel (issue 12) is also a calibration test.
 set_tests_properties(stream_e2e_browser_cal PROPERTIES LABELS "e2e;calib")
 # One headless Chromium at a time: the two browser tests pace node-sim against wall time, and

@@ -3,7 +3,7 @@
 # parts the tests use; the binary decoder itself is the firmware's marg_proto.
 add_library(marg_recv_lib STATIC src/stream.cpp src/receiver.cpp src/io.cpp src/http.cpp src/calview.cpp)
 target_include_directories(marg_recv_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(marg_recv_lib PUBLIC marg_proto marg_calib PRIVATE marg_warnings)
+target_link_libraries(marg_recv_lib PUBLIC marg_proto marg_calib marg_body_clock PRIVATE marg_warnings)
 
 # Bluetooth LE input (--ble): BlueZ's D-Bus API through libsystemd's sd-bus (libsystemd-dev).
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)

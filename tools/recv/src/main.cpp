@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <string>
@@ -42,6 +43,7 @@ int usage() {
       "                 [--ble NAME_OR_ADDRESS]... [--ble-adapter hciN] [--ble-timeout S] [--send-hex HEX]...\n"
       "                 [--send-cmd TEXT]...\n"
       "                 [--format binary|text] [--out FILE.csv] [--node N] [--out-all FILE.csv]\n"
+      "                 [--aligned DIR] [--max-gap S] [--clock-window S]\n"
       "                 [--http [HOST:]PORT] [--web-dir DIR] [--three-dir DIR] [--view-hz HZ]\n"
       "                 [--duration S] [--frames N] [--idle-timeout S] [--keep-open] [--once] [--quiet]\n"
       "inputs (any number, at least one):\n"
@@ -62,6 +64,11 @@ int usage() {
       "  --out FILE         t,qw,qx,qy,qz (t in s, initialised samples only: marg-eval --estimate)\n"
       "                     for --node N (default: the first node seen); {id} in FILE: one file per node\n"
       "  --out-all FILE     every good frame of every node, all fields\n"
+      "  --aligned DIR      per node: nodeID.aligned.csv (every frame with its time on the receiver's\n"
+      "                     clock and gaps marked), nodeID.sync.csv (raw stamp, arrival: marg-body's\n"
+      "                     clock pairs), nodeID.csv (raw-block frames in the recording format)\n"
+      "  --max-gap S        a longer step of node time, or lost frames, marks a gap (default 0.1)\n"
+      "  --clock-window S   node time the live clock map looks back over (default 60)\n"
       "  --http [H:]P       live view at http://H:P/ (host default 127.0.0.1)\n"
       "stopping (else: SIGINT/SIGTERM, or the end of every input stream):\n"
       "  --duration S, --frames N (good frames, all nodes), --idle-timeout S (no frame for S s)\n"
@@ -223,6 +230,12 @@ int main(int argc, char** argv) {
       ro.out_node = static_cast<int>(u);
     } else if (a == "--out-all" && has) {
       ro.out_all_path = argv[++i];
+    } else if (a == "--aligned" && has) {
+      ro.aligned_dir = argv[++i];
+    } else if (a == "--max-gap" && has) {
+      if (!parse_double(argv[++i], ro.max_gap_s) || !(ro.max_gap_s > 0)) return usage();
+    } else if (a == "--clock-window" && has) {
+      if (!parse_double(argv[++i], ro.clock.window_s) || !(ro.clock.window_s >= 2 * ro.clock.min_span_s)) return usage();
     } else if (a == "--http" && has) {
       http_spec = argv[++i];
     } else if (a == "--web-dir" && has) {
@@ -289,6 +302,14 @@ int main(int argc, char** argv) {
   sigaction(SIGTERM, &sa, nullptr);
   std::signal(SIGPIPE, SIG_IGN);
 
+  if (!ro.aligned_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(ro.aligned_dir, ec);
+    if (ec) {
+      std::fprintf(stderr, "marg-recv: --aligned %s: %s\n", ro.aligned_dir.c_str(), ec.message().c_str());
+      return 1;
+    }
+  }
   marg_recv::Receiver rx(ro);
   std::string err;
   if (!rx.open(err)) {
@@ -568,10 +589,16 @@ int main(int argc, char** argv) {
                                                std::chrono::duration<double>(now - start).count())) + " s";
         for (const auto& [id, v] : rx.nodes()) {
           const proto::SeqStats& st = v.seq.stats();
-          char b[160];
+          char b[240];
           std::snprintf(b, sizeof b, " | node %d: %u frames, %.1f Hz, gaps %u (lost %u)", id, st.frames,
                         now - v.last_arrival > std::chrono::milliseconds(1500) ? 0.0 : v.rate_hz, st.gaps,
                         st.lost);
+          line += b;
+          if (v.clock.fitted())
+            std::snprintf(b, sizeof b, ", clock %+.1f ppm, resid %.3f ms", v.clock.fit().drift_ppm(),
+                          v.clock.residual_ms());
+          else
+            std::snprintf(b, sizeof b, ", clock offset only");
           line += b;
         }
         for (const Input& in : inputs) {
@@ -630,12 +657,17 @@ int main(int argc, char** argv) {
     gaps += st.gaps;
     lost += st.lost;
     ooo += st.out_of_order;
+    const marg_body::ClockTracker& c = v.clock;
     std::fprintf(stderr,
                  "marg-recv: node %d: frames=%u gaps=%u lost=%u out_of_order=%u last_seq=%u rows=%llu "
-                 "skipped_rows=%llu link=%s\n",
+                 "skipped_rows=%llu clock_fitted=%d clock_drift_ppm=%.2f clock_resid_ms=%.3f clock_worst_ms=%.3f "
+                 "clock_rms_ms=%.3f clock_chunks=%llu clock_resets=%u gaps_marked=%u gap_s=%.3f link=%s\n",
                  id, st.frames, st.gaps, st.lost, st.out_of_order, st.last_seq,
                  static_cast<unsigned long long>(v.rows_written), static_cast<unsigned long long>(v.rows_skipped),
-                 v.link.c_str());
+                 c.fitted() ? 1 : 0, c.fit().drift_ppm(), c.residual_ms(), c.worst_ms(), c.rms_ms(),
+                 static_cast<unsigned long long>(c.chunks()), c.resets(), v.gaps_marked, v.gap_s, v.link.c_str());
+    for (const auto& g : v.first_gaps)
+      std::fprintf(stderr, "marg-recv: node %d: gap %.6f .. %.6f s (receiver clock)\n", id, g[0], g[1]);
   }
   std::fprintf(stderr,
                "marg-recv: stopped (%s): frames=%llu nodes=%zu crc_errors=%u malformed=%u bad_version=%u "

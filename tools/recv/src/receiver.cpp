@@ -9,6 +9,8 @@ namespace {
 
 // app::nflag::kNotInitialised: q means nothing yet (not recorded for marg-eval).
 constexpr std::uint32_t kNotInitialised = 1u << 16;
+// marg::flag mag stale: the magnetometer had no new value (the recording's mag_new = 0).
+constexpr std::uint32_t kMagStale = 1u << 6;
 
 std::string fmt(const char* f, double v) {
   char b[48];
@@ -75,15 +77,66 @@ std::FILE* Receiver::out_for(NodeView& v) {
   return v.out;
 }
 
+bool Receiver::open_aligned(NodeView& v) {
+  if (o_.aligned_dir.empty() || v.aligned_failed) return false;
+  if (v.aligned != nullptr) return true;
+  const std::string base = o_.aligned_dir + "/node" + std::to_string(v.id);
+  v.aligned = std::fopen((base + ".aligned.csv").c_str(), "w");
+  v.sync = std::fopen((base + ".sync.csv").c_str(), "w");
+  if (v.aligned == nullptr || v.sync == nullptr) {
+    std::fprintf(stderr, "marg-recv: cannot write '%s.aligned.csv' / '.sync.csv'\n", base.c_str());
+    v.aligned_failed = true;
+    write_failed_ = true;
+    return false;
+  }
+  std::fprintf(v.aligned, "seq,node_us,arrival_s,t,gap_s,qw,qx,qy,qz,flags\n");
+  std::fprintf(v.sync, "node_us,host_s\n");
+  return true;
+}
+
+void Receiver::write_aligned(NodeView& v, const Sample& s, double arrival_s, double gap_s) {
+  if (!open_aligned(v)) return;
+  std::fprintf(v.aligned, "%" PRIu32 ",%" PRIu32 ",%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,0x%08" PRIx32 "\n", s.seq,
+               s.t_wire_us, arrival_s, v.t_host, gap_s, s.q[0], s.q[1], s.q[2], s.q[3], s.flags);
+  std::fprintf(v.sync, "%" PRIu32 ",%.6f\n", s.t_wire_us, arrival_s);
+  if (!s.has_raw) return;
+  if (v.rec == nullptr) {
+    const std::string path = o_.aligned_dir + "/node" + std::to_string(v.id) + ".csv";
+    v.rec = std::fopen(path.c_str(), "w");
+    if (v.rec == nullptr) {
+      std::fprintf(stderr, "marg-recv: cannot write '%s'\n", path.c_str());
+      v.aligned_failed = true;
+      write_failed_ = true;
+      return;
+    }
+    std::fprintf(v.rec, "t,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z,mag_new\n");
+  }
+  // The recording format wants time strictly increasing (a restarted node steps back).
+  if (v.have_rec_t && s.t_us <= v.last_rec_t) {
+    ++v.rec_skipped;
+    return;
+  }
+  v.have_rec_t = true;
+  v.last_rec_t = s.t_us;
+  ++v.rec_rows;
+  std::fprintf(v.rec, "%.6f,%.6f,%.6f,%.6f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d\n", static_cast<double>(s.t_us) * 1e-6,
+               s.gyr_rad_s[0], s.gyr_rad_s[1], s.gyr_rad_s[2], s.acc_m_s2[0], s.acc_m_s2[1], s.acc_m_s2[2],
+               s.mag_uT[0], s.mag_uT[1], s.mag_uT[2], (s.flags & kMagStale) != 0u ? 0 : 1);
+}
+
 void Receiver::on_sample(const Sample& in, const std::string& link, Clock::time_point now) {
   NodeView& v = nodes_[in.node];
   if (v.rows_written == 0 && !v.have_t) {
     v.id = in.node;
     v.first_arrival = now;
     v.window_start = now;
+    v.clock = marg_body::ClockTracker(o_.clock);
   }
   v.link = link;
   Sample s = in;
+  const bool had_t = v.have_t;
+  const std::int64_t prev_t = v.t_ext;
+  const double prev_host = v.t_host;
   if (!v.have_t) {
     v.t_ext = s.t_us;
   } else {
@@ -93,7 +146,21 @@ void Receiver::on_sample(const Sample& in, const std::string& link, Clock::time_
   v.have_t = true;
   v.last_wire_t = s.t_wire_us;
   s.t_us = v.t_ext;
-  (void)v.seq.add(s.seq);
+  const std::uint32_t missing = v.seq.add(s.seq);
+  // The node's clock on the receiver's, and the gaps.
+  const double arrival = receiver_seconds(now);
+  v.t_host = v.clock.add(s.t_wire_us, arrival);
+  double gap_s = 0.0;
+  if (had_t) {
+    const double dt = static_cast<double>(s.t_us - prev_t) * 1e-6;
+    if (missing > 0 || dt > o_.max_gap_s) {
+      gap_s = dt;
+      ++v.gaps_marked;
+      v.gap_s += dt;
+      if (v.first_gaps.size() < 5) v.first_gaps.push_back({prev_host, v.t_host});
+    }
+  }
+  write_aligned(v, s, arrival, gap_s);
   v.last = s;
   v.last_arrival = now;
   v.push_pending = true;
@@ -141,7 +208,8 @@ void Receiver::on_sample(const Sample& in, const std::string& link, Clock::time_
 void Receiver::flush() {
   if (all_ != nullptr) std::fflush(all_);
   for (auto& [id, v] : nodes_)
-    if (v.out != nullptr) std::fflush(v.out);
+    for (std::FILE* f : {v.out, v.aligned, v.sync, v.rec})
+      if (f != nullptr) std::fflush(f);
 }
 
 bool Receiver::close() {
@@ -151,9 +219,11 @@ bool Receiver::close() {
     all_ = nullptr;
   }
   for (auto& [id, v] : nodes_) {
-    if (v.out != nullptr) {
-      ok = std::fclose(v.out) == 0 && ok;
-      v.out = nullptr;
+    for (std::FILE** f : {&v.out, &v.aligned, &v.sync, &v.rec}) {
+      if (*f != nullptr) {
+        ok = std::fclose(*f) == 0 && ok;
+        *f = nullptr;
+      }
     }
   }
   if (!ok) write_failed_ = true;
@@ -226,6 +296,10 @@ std::string Receiver::stats_json(const std::vector<LinkInfo>& links, Clock::time
          ",\"lost\":" + std::to_string(st.lost) + ",\"out_of_order\":" + std::to_string(st.out_of_order) +
          ",\"seq\":" + std::to_string(st.last_seq) + ",\"rate\":" + fmt("%.1f", age > 1.5 ? 0.0 : v.rate_hz) +
          ",\"age\":" + fmt("%.3f", age) + ",\"rows\":" + std::to_string(v.rows_written) +
+         ",\"clock\":{\"fitted\":" + (v.clock.fitted() ? "true" : "false") +
+         ",\"drift_ppm\":" + fmt("%.2f", v.clock.fit().drift_ppm()) +
+         ",\"resid_ms\":" + fmt("%.3f", v.clock.residual_ms()) + ",\"resets\":" + std::to_string(v.clock.resets()) +
+         "},\"gaps_marked\":" + std::to_string(v.gaps_marked) +
          ",\"last\":" + sample_json(v) + "}";
     first = false;
   }

@@ -1,6 +1,7 @@
 // marg-recv's bookkeeping, apart from any socket: one view per node id (sequence tracking
-// across links, time unwrapping, rate, last sample), the CSV recordings, and the JSON the
-// live view is fed with. The process loop (main.cpp) owns the links and the HTTP server.
+// across links, time unwrapping, rate, last sample, the node's clock mapped to the
+// receiver's, gaps), the CSV recordings, and the JSON the live view is fed with. The process
+// loop (main.cpp) owns the links and the HTTP server.
 #pragma once
 
 #include <array>
@@ -12,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "marg_body/clock.hpp"
 #include "marg_recv/stream.hpp"
 #include "proto/decoder.hpp"
 
@@ -25,7 +27,19 @@ struct ReceiverOptions {
   std::string out_all_path;  ///< every field of every good frame, all nodes
   double view_hz = 50.0;     ///< live view: at most this many samples per node and second
   double history_s = 10.0;   ///< live view: plot history a newly opened page starts with
+  /// Per node: DIR/node<ID>.aligned.csv (every frame on the receiver's clock), DIR/node<ID>.sync.csv
+  /// (raw stamp, arrival: marg-body's clock pairs) and, for frames with the raw block,
+  /// DIR/node<ID>.csv (the recording format on the node's clock: marg-body's input).
+  std::string aligned_dir;
+  double max_gap_s = 0.1;    ///< a longer step of node time (or lost frames) marks a gap
+  marg_body::ClockTrackerOptions clock;
 };
+
+/// The receiver's clock as the aligned files and the clock map use it: seconds of
+/// std::chrono::steady_clock (Linux: CLOCK_MONOTONIC, shared by every process on the machine).
+[[nodiscard]] inline double receiver_seconds(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(t.time_since_epoch()).count();
+}
 
 struct LinkInfo {
   std::string name;
@@ -56,6 +70,21 @@ struct NodeView {
   bool push_pending = false;
   /// What the live view was sent for the last history_s: t and q (a new page's plot).
   std::deque<std::array<double, 5>> history;
+  /// The node's clock on the receiver's (every frame), and the last frame's time there.
+  marg_body::ClockTracker clock;
+  double t_host = 0.0;
+  /// Gaps: frames lost by sequence number, or a step of node time longer than max_gap_s.
+  std::uint32_t gaps_marked = 0;
+  double gap_s = 0.0;  ///< their node time, summed
+  std::vector<std::array<double, 2>> first_gaps;  ///< the first few: receiver time before, after
+  std::FILE* aligned = nullptr;  ///< --aligned DIR: node<ID>.aligned.csv
+  std::FILE* sync = nullptr;     ///< node<ID>.sync.csv
+  std::FILE* rec = nullptr;      ///< node<ID>.csv (frames with the raw block)
+  bool aligned_failed = false;
+  std::int64_t last_rec_t = 0;
+  bool have_rec_t = false;
+  std::uint64_t rec_rows = 0;
+  std::uint64_t rec_skipped = 0;  ///< time not increasing (a restarted node)
 };
 
 class Receiver {
@@ -90,6 +119,8 @@ class Receiver {
 
  private:
   std::FILE* out_for(NodeView& v);
+  bool open_aligned(NodeView& v);
+  void write_aligned(NodeView& v, const Sample& s, double arrival_s, double gap_s);
   ReceiverOptions o_;
   std::map<int, NodeView> nodes_;
   std::FILE* all_ = nullptr;

@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# Two nodes on one time base, live: two node-sim processes over TCP, their clocks +80 and
+# -100 ppm off from different offsets (one wrapping its 32-bit stamp 1 s in), with 0.3 and
+# 1 ms mean latency jitter, into one marg-recv --aligned. Checks against node-sim's --truth:
+# each frame's time on the receiver's clock (node<ID>.aligned.csv) within 1 ms of the wall
+# instant its stamp stands for once the map has a rate, the drift found within 25 ppm (4 s of pairs; over an hour BodyAlign.LiveTracker* gets 0.3), the
+# receiver's reported residual within 1 ms, and node 1's 0.4 s stall marked as a gap (the
+# gap_s column, the summary, the gap line); the sync file holds every frame's raw stamp.
+source "$(dirname "$0")/e2e_lib.sh"
+: "${MARG_SCENARIO:?}"
+need python3
+"$MARG_SCENARIO" --name arm-swing --seed 2 --duration 4 --rate 200 --out "$T/rec.csv" 2>"$T/scenario.err"
+"$MARG_RECV" --listen 127.0.0.1:0 --once --aligned "$T/al" --duration 60 2>"$T/recv.err" &
+RECV=$!; PIDS+=($RECV)
+wait_for 10 grep -q "listening on" "$T/recv.err" || fail "marg-recv is not listening"
+ADDR=$(sed -n 's/.*listening on \([0-9.:]*\).*/\1/p' "$T/recv.err")
+"$NODE_SIM" --recording "$T/rec.csv" --tcp "$ADDR" --node-id 1 --speed 1 \
+  --clock-ppm 80 --clock-offset-us $(( (1 << 32) - 1000000 )) --latency-jitter-us 300 --latency-seed 1 \
+  --fault node:stall@from=2.8s,for=0.4s --truth "$T/truth1.csv" 2>"$T/sim1.err" &
+S1=$!; PIDS+=($S1)
+"$NODE_SIM" --recording "$T/rec.csv" --chips icm20948 --tcp "$ADDR" --node-id 2 --raw --speed 1 \
+  --clock-ppm -100 --clock-offset-us 123456789 --latency-jitter-us 1000 --latency-seed 2 \
+  --truth "$T/truth2.csv" 2>"$T/sim2.err" &
+S2=$!; PIDS+=($S2)
+wait_pid 30 "$S1" || fail "node-sim 1 failed"
+wait_pid 30 "$S2" || fail "node-sim 2 failed"
+rc=0; wait_pid 30 "$RECV" || rc=$?
+expect_eq "$rc" 0 "marg-recv exit status"
+expect_eq "$(field "$T/recv.err" nodes)" 2 nodes
+grep -q "node 1: .*clock [+-][0-9.]* ppm, resid" "$T/recv.err" || fail "no live clock status for node 1"
+expect_eq "$(node_field "$T/recv.err" 1 gaps_marked)" 1 "node 1 gaps marked"
+expect_eq "$(node_field "$T/recv.err" 2 gaps_marked)" 0 "node 2 gaps marked"
+grep -q "marg-recv: node 1: gap " "$T/recv.err" || fail "no gap line for node 1"
+for n in 1 2; do
+  expect_eq "$(node_field "$T/recv.err" $n clock_fitted)" 1 "node $n clock fitted"
+  expect_eq "$(node_field "$T/recv.err" $n clock_resets)" 0 "node $n clock resets"
+done
+python3 - "$T" "$(node_field "$T/recv.err" 1 clock_drift_ppm)" "$(node_field "$T/recv.err" 2 clock_drift_ppm)" \
+  "$(node_field "$T/recv.err" 1 clock_worst_ms)" "$(node_field "$T/recv.err" 2 clock_worst_ms)" <<'EOF' || fail "alignment check"
+import csv, sys
+d = sys.argv[1]
+drift = {1: float(sys.argv[2]), 2: float(sys.argv[3])}
+worst = {1: float(sys.argv[4]), 2: float(sys.argv[5])}
+ppm = {1: 80.0, 2: -100.0}
+for n in (1, 2):
+    al = {r["seq"]: r for r in csv.DictReader(open(f"{d}/al/node{n}.aligned.csv"))}
+    truth = list(csv.DictReader(open(f"{d}/truth{n}.csv")))
+    sync = list(csv.DictReader(open(f"{d}/al/node{n}.sync.csv")))
+    assert len(al) == len(truth) == len(sync) > 700, (n, len(al), len(truth), len(sync))
+    assert [r["node_us"] for r in sync] == [t["node_us"] for t in truth], n
+    t0 = float(truth[0]["true_s"])
+    errs = []
+    for t in truth:
+        a = al[t["seq"]]
+        assert a["node_us"] == t["node_us"], (n, a, t)
+        if float(t["true_s"]) - t0 >= 2.5:  # the map has a rate from ~2.1 s (2 s of pairs)
+            errs.append(float(a["t"]) - float(t["true_s"]))
+    gaps = [float(r["gap_s"]) for r in al.values() if float(r["gap_s"]) > 0]
+    true_err = max(abs(e) for e in errs)
+    print(f"node {n}: true alignment error max {true_err*1e3:.3f} ms (min {min(errs)*1e3:.3f}) over {len(errs)} frames; "
+          f"reported worst {worst[n]:.3f} ms; drift {drift[n]:+.2f} ppm (true {ppm[n]:+.0f}); gaps {gaps}")
+    assert true_err < 1e-3, true_err
+    assert worst[n] < 1.0, worst[n]
+    assert abs(drift[n] - ppm[n]) < 25, drift[n]
+    if n == 1:
+        assert len(gaps) == 1 and 0.35 < gaps[0] < 0.45, gaps
+    else:
+        assert not gaps, gaps
+EOF
+echo "PASS: two node clocks (+80, -100 ppm, one wrapping) aligned live within 1 ms of node-sim's truth, the stall marked"
