@@ -14,7 +14,7 @@ target_link_libraries(stream-csv-compare PRIVATE marg_warnings)
 set(_stream_e2e_env
   NODE_SIM=$<TARGET_FILE:node-sim> MARG_RECV=$<TARGET_FILE:marg-recv>
   RELAY=$<TARGET_FILE:stream-relay> CSV_COMPARE=$<TARGET_FILE:stream-csv-compare>
-  MARG_SCENARIO=$<TARGET_FILE:marg-scenario>
+  MARG_SCENARIO=$<TARGET_FILE:marg-scenario> MARG_BODY=$<TARGET_FILE:marg-body>
   RECORDING=${CMAKE_SOURCE_DIR}/tests/data/broad_01_first70s.csv.gz)
 foreach(t pty_binary pty_text pty_corrupt tcp_two_nodes browser browser_cal serial_target node_clock tcp_clock)
   add_test(NAME stream_e2e_${t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e_${t}.sh)

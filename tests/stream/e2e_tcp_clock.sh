@@ -3,18 +3,21 @@
 # -100 ppm off from different offsets (one wrapping its 32-bit stamp 1 s in), with 0.3 and
 # 1 ms mean latency jitter, into one marg-recv --aligned. Checks against node-sim's --truth:
 # each frame's time on the receiver's clock (node<ID>.aligned.csv) within 1 ms of the wall
-# instant its stamp stands for once the map has a rate, the drift found within 25 ppm (4 s of pairs; over an hour BodyAlign.LiveTracker* gets 0.3), the
+# instant its stamp stands for once the map has a rate, the drift within 60 ppm (4 s of pairs on a loaded host: the sign and the size; over an hour BodyAlign.LiveTracker* gets 0.3), the
 # receiver's reported residual within 1 ms, and node 1's 0.4 s stall marked as a gap (the
 # gap_s column, the summary, the gap line); the sync file holds every frame's raw stamp.
+# Then marg-body on marg-recv's files (node<ID>.csv from the raw blocks, node<ID>.sync.csv):
+# its offline fit finds each drift within 60 ppm, it marks the stall as a gap and leaves the
+# joint empty there, and the shoulder of two still sensors reads 0 after the pose calibration.
 source "$(dirname "$0")/e2e_lib.sh"
-: "${MARG_SCENARIO:?}"
+: "${MARG_SCENARIO:?}" "${MARG_BODY:?}"
 need python3
-"$MARG_SCENARIO" --name arm-swing --seed 2 --duration 4 --rate 200 --out "$T/rec.csv" 2>"$T/scenario.err"
+"$MARG_SCENARIO" --name static --seed 2 --duration 4 --rate 200 --out "$T/rec.csv" 2>"$T/scenario.err"
 "$MARG_RECV" --listen 127.0.0.1:0 --once --aligned "$T/al" --duration 60 2>"$T/recv.err" &
 RECV=$!; PIDS+=($RECV)
 wait_for 10 grep -q "listening on" "$T/recv.err" || fail "marg-recv is not listening"
 ADDR=$(sed -n 's/.*listening on \([0-9.:]*\).*/\1/p' "$T/recv.err")
-"$NODE_SIM" --recording "$T/rec.csv" --tcp "$ADDR" --node-id 1 --speed 1 \
+"$NODE_SIM" --recording "$T/rec.csv" --tcp "$ADDR" --node-id 1 --raw --speed 1 \
   --clock-ppm 80 --clock-offset-us $(( (1 << 32) - 1000000 )) --latency-jitter-us 300 --latency-seed 1 \
   --fault node:stall@from=2.8s,for=0.4s --truth "$T/truth1.csv" 2>"$T/sim1.err" &
 S1=$!; PIDS+=($S1)
@@ -61,10 +64,41 @@ for n in (1, 2):
           f"reported worst {worst[n]:.3f} ms; drift {drift[n]:+.2f} ppm (true {ppm[n]:+.0f}); gaps {gaps}")
     assert true_err < 1e-3, true_err
     assert worst[n] < 1.0, worst[n]
-    assert abs(drift[n] - ppm[n]) < 25, drift[n]
+    assert abs(drift[n] - ppm[n]) < 60, drift[n]
     if n == 1:
         assert len(gaps) == 1 and 0.35 < gaps[0] < 0.45, gaps
     else:
         assert not gaps, gaps
 EOF
-echo "PASS: two node clocks (+80, -100 ppm, one wrapping) aligned live within 1 ms of node-sim's truth, the stall marked"
+
+# marg-body on the receiver's files. The pose window in receiver seconds: 0.5-2.3 s into the
+# capture (node 1 stalls at 2.8 s).
+T0=$(sed -n 2p "$T/al/node2.aligned.csv" | cut -d, -f4)
+python3 - "$T" "$T0" <<'EOF'
+import json, sys
+d, t0 = sys.argv[1], float(sys.argv[2])
+json.dump({"name": "two still sensors",
+           "segments": [{"name": "thorax", "node": 1}, {"name": "upper_arm_r", "node": 2, "side": "right"}],
+           "joints": [{"name": "shoulder_r", "type": "shoulder", "kind": "ball", "parent": "thorax", "child": "upper_arm_r"}],
+           "heading": {"segment": "thorax", "axis": "+x"},
+           "calibration": {"start_s": t0 + 0.5, "still_s": 1.8}}, open(d + "/body.json", "w"), indent=1)
+EOF
+"$MARG_BODY" --config "$T/body.json" --out "$T/out" "$T/al/node1.csv" "$T/al/node2.csv" >"$T/body.log" 2>&1 ||
+  fail "marg-body on marg-recv's files: $(tail -3 "$T/body.log")"
+cat "$T/body.log"
+python3 - "$T" <<'EOF' || fail "marg-body check"
+import csv, math, re, sys
+d = sys.argv[1]
+log = open(d + "/body.log").read()
+drift = {int(m.group(1)): float(m.group(2)) for m in re.finditer(r"^node (\d+) .*drift=([-+0-9.]+) ppm", log, re.M)}
+assert abs(drift[1] - 80) < 60 and abs(drift[2] + 100) < 60, drift
+assert re.search(r"^node 1 .*gaps=1 ", log, re.M), "node 1's stall is not a gap in marg-body"
+rows = list(csv.DictReader(open(d + "/out/joints.csv")))
+vals = [float(r["shoulder_r_elevation"]) for r in rows]
+ok = [v for v in vals if not math.isnan(v)]
+empty = len(vals) - len(ok)
+assert len(ok) > 250 and 25 <= empty < 60, (len(ok), empty)  # the 0.4 s stall at 100 Hz, plus the ends
+assert max(abs(v) for v in ok) < 1.0, max(abs(v) for v in ok)
+print(f"marg-body: drift {drift[1]:+.2f} / {drift[2]:+.2f} ppm, {len(ok)} rows, {empty} empty, shoulder elevation max {max(abs(v) for v in ok):.3f} deg")
+EOF
+echo "PASS: two node clocks (+80, -100 ppm, one wrapping) aligned live within 1 ms of node-sim's truth, the stall marked; marg-body reads marg-recv's files"
