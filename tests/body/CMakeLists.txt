@@ -19,6 +19,10 @@ target_compile_definitions(test_body PRIVATE MARG_TEST_DATA_DIR="${CMAKE_SOURCE_
                            MARG_BODY_TEST_MOTION_S=${body_motion_s} MARG_BODY_TEST_RATE_HZ=${body_rate_hz}
                            MARG_BODY_SLOW_BUILD=${body_slow_build})
 gtest_discover_tests(test_body DISCOVERY_TIMEOUT 60 PROPERTIES LABELS body FIXTURES_REQUIRED body_ulr)
+# The clock maps alone (marg_body_clock): no scenario, no filter.
+add_executable(test_body_clock test_clock.cpp)
+target_link_libraries(test_body_clock PRIVATE marg_body_clock GTest::gtest_main marg_warnings)
+gtest_discover_tests(test_body_clock DISCOVERY_TIMEOUT 60 PROPERTIES LABELS body)
 # The capture the BodyPipeline tests share, written once per run.
 add_test(NAME body_scenario_fixture
   COMMAND marg-scenario --name upper-limb-reach --seed 3 --duration ${body_motion_s} --rate ${body_rate_hz}
