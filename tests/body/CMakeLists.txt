@@ -22,6 +22,7 @@ gtest_discover_tests(test_body DISCOVERY_TIMEOUT 60 PROPERTIES LABELS body FIXTU
 # The clock maps alone (marg_body_clock): no scenario, no filter.
 add_executable(test_body_clock test_clock.cpp)
 target_link_libraries(test_body_clock PRIVATE marg_body_clock GTest::gtest_main marg_warnings)
+target_compile_definitions(test_body_clock PRIVATE MARG_BODY_SLOW_BUILD=${body_slow_build})
 gtest_discover_tests(test_body_clock DISCOVERY_TIMEOUT 60 PROPERTIES LABELS body)
 # The capture the BodyPipeline tests share, written once per run.
 add_test(NAME body_scenario_fixture

@@ -66,12 +66,14 @@ TEST(BodyAlign, OneHourAt100PpmWithLatencyOutliersWithin1Ms) {
 }
 
 // The live map (marg-recv's): each pair's stamp from the pairs up to it, over one hour at
-// ±100 ppm with the same latency outliers and a wrap.
+// ±100 ppm with the same latency outliers and a wrap (sanitizer and Debug builds: 20 minutes,
+// which still wraps).
 TEST(BodyAlign, LiveTrackerOneHourAt100PpmWithin1Ms) {
+  const double duration_s = MARG_BODY_SLOW_BUILD ? 1200.0 : 3600.0;
   for (double ppm : {100.0, -100.0}) {
     std::vector<std::uint32_t> raw;
     std::vector<double> host, t;
-    make_pairs(3600.0, 10.0, 4000.0, ppm, ppm > 0 ? 3u : 4u, raw, host, t);
+    make_pairs(duration_s, 10.0, 4000.0, ppm, ppm > 0 ? 3u : 4u, raw, host, t);
     ClockTracker tr;
     double worst = 0.0, worst_after_10s = 0.0;
     for (std::size_t i = 0; i < raw.size(); ++i) {
@@ -90,7 +92,7 @@ TEST(BodyAlign, LiveTrackerOneHourAt100PpmWithin1Ms) {
     // What it reports is the earliest arrival of each second against the map: with 10 frames
     // a second and 2 ms mean jitter, a few tenths of a ms, and it covers the true error.
     EXPECT_LT(tr.worst_ms(), 3.0);
-    EXPECT_GT(tr.chunks(), 3500u);
+    EXPECT_GT(static_cast<double>(tr.chunks()), duration_s - 100.0);
   }
 }
 
