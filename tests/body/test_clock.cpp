@@ -129,3 +129,18 @@ TEST(BodyAlign, RefusesWhatIsNotOneClock) {
   EXPECT_FALSE(fit_clock({0, 1}, {0, 1}, f, err));
   EXPECT_NE(err.find("at least 10"), std::string::npos);
 }
+
+// Pairs that are not one clock (a node replayed at twice the wall rate, 1e6 ppm off): the live
+// map never takes the rate and stays on the offset alone (marg-recv: `clock offset only`,
+// clock_fitted=0); every stamp is still at or before its arrival.
+TEST(BodyAlign, LiveTrackerKeepsTheOffsetWhenTheRateIsNotOneClock) {
+  ClockTracker tr;
+  for (int k = 0; k < 2000; ++k) {
+    const double arrival = 100.0 + k * 0.005;
+    const double t = tr.add(static_cast<std::uint32_t>(k * 10000), arrival);  // node: 10 ms a frame
+    ASSERT_LE(t, arrival + 1e-9);
+  }
+  EXPECT_FALSE(tr.fitted());
+  EXPECT_DOUBLE_EQ(tr.fit().rate, 1.0);
+  EXPECT_EQ(tr.chunks(), 0u);  // nothing counted before a fitted map
+}
