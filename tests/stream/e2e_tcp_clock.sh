@@ -3,7 +3,7 @@
 # -100 ppm off from different offsets (one wrapping its 32-bit stamp 1 s in), with 0.3 and
 # 1 ms mean latency jitter, into one marg-recv --aligned. Checks against node-sim's --truth:
 # each frame's time on the receiver's clock (node<ID>.aligned.csv) within 1 ms of the wall
-# instant its stamp stands for once the map has a rate, the drift within 75 ppm (4 s of pairs on a loaded host: a coarse check, seen up to 58 off; over an hour BodyAlign.LiveTracker* gets 0.3), the
+# instant its stamp stands for once the map has a rate, the drift within 75 ppm (3.5 s of pairs on a loaded host: a coarse check, seen up to 58 off; over an hour BodyAlign.LiveTracker* gets 0.3), the
 # receiver's reported residual within 1 ms, and node 1's 0.4 s stall marked as a gap (the
 # gap_s column, the summary, the gap line); the sync file holds every frame's raw stamp.
 # Then marg-body on marg-recv's files (node<ID>.csv from the raw blocks, node<ID>.sync.csv):
@@ -12,14 +12,14 @@
 source "$(dirname "$0")/e2e_lib.sh"
 : "${MARG_SCENARIO:?}" "${MARG_BODY:?}"
 need python3
-"$MARG_SCENARIO" --name static --seed 2 --duration 4 --rate 200 --out "$T/rec.csv" 2>"$T/scenario.err"
+"$MARG_SCENARIO" --name static --seed 2 --duration 3.5 --rate 200 --out "$T/rec.csv" 2>"$T/scenario.err"
 "$MARG_RECV" --listen 127.0.0.1:0 --once --aligned "$T/al" --duration 60 2>"$T/recv.err" &
 RECV=$!; PIDS+=($RECV)
 wait_for 10 grep -q "listening on" "$T/recv.err" || fail "marg-recv is not listening"
 ADDR=$(sed -n 's/.*listening on \([0-9.:]*\).*/\1/p' "$T/recv.err")
 "$NODE_SIM" --recording "$T/rec.csv" --tcp "$ADDR" --node-id 1 --raw --speed 1 \
   --clock-ppm 80 --clock-offset-us $(( (1 << 32) - 1000000 )) --latency-jitter-us 300 --latency-seed 1 \
-  --fault node:stall@from=2.8s,for=0.4s --truth "$T/truth1.csv" 2>"$T/sim1.err" &
+  --fault node:stall@from=2.6s,for=0.4s --truth "$T/truth1.csv" 2>"$T/sim1.err" &
 S1=$!; PIDS+=($S1)
 "$NODE_SIM" --recording "$T/rec.csv" --chips icm20948 --tcp "$ADDR" --node-id 2 --raw --speed 1 \
   --clock-ppm -100 --clock-offset-us 123456789 --latency-jitter-us 1000 --latency-seed 2 \
@@ -37,10 +37,11 @@ grep -q "marg-recv: node 1: gap " "$T/recv.err" || fail "no gap line for node 1"
 for n in 1 2; do
   expect_eq "$(node_field "$T/recv.err" $n clock_fitted)" 1 "node $n clock fitted"
   expect_eq "$(node_field "$T/recv.err" $n clock_resets)" 0 "node $n clock resets"
+  [ "$(node_field "$T/recv.err" $n clock_chunks)" -ge 2 ] || fail "node $n: fewer than 2 seconds counted in the residual"
 done
 # One Python for every check (its start-up alone takes seconds on a loaded host), which also
 # runs marg-body on the receiver's files: the pose window in receiver seconds, 0.5-2.3 s into
-# the capture (node 1 stalls at 2.8 s).
+# the capture (node 1 stalls at 2.6 s).
 python3 - "$T" "$MARG_BODY" "$(node_field "$T/recv.err" 1 clock_drift_ppm)" "$(node_field "$T/recv.err" 2 clock_drift_ppm)" \
   "$(node_field "$T/recv.err" 1 clock_worst_ms)" "$(node_field "$T/recv.err" 2 clock_worst_ms)" <<'EOF' || fail "alignment check"
 import csv, json, math, re, subprocess, sys
@@ -53,7 +54,7 @@ for n in (1, 2):
     al = {r["seq"]: r for r in csv.DictReader(open(f"{d}/al/node{n}.aligned.csv"))}
     truth = list(csv.DictReader(open(f"{d}/truth{n}.csv")))
     sync = list(csv.DictReader(open(f"{d}/al/node{n}.sync.csv")))
-    assert len(al) == len(truth) == len(sync) > 700, (n, len(al), len(truth), len(sync))
+    assert len(al) == len(truth) == len(sync) > 600, (n, len(al), len(truth), len(sync))
     assert [r["node_us"] for r in sync] == [t["node_us"] for t in truth], n
     t0 = float(truth[0]["true_s"])
     t_first = float(al["0"]["t"]) if n == 2 else t_first

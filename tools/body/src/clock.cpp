@@ -148,11 +148,10 @@ double ClockTracker::add(std::uint32_t raw_us, double arrival_s) {
   if (!chunk_open_) {
     chunk_open_ = true;
     chunk_index_ = chunk;
-    chunk_counted_ = fitted_;
     chunk_min_ = std::numeric_limits<double>::infinity();
   }
-  chunk_counted_ = chunk_counted_ && fitted_;
-  chunk_min_ = std::min(chunk_min_, arrival_s - t);
+  // Only frames stamped by a map with a rate count.
+  if (fitted_) chunk_min_ = std::min(chunk_min_, arrival_s - t);
   return t;
 }
 
@@ -186,9 +185,13 @@ void ClockTracker::set_map(Pair at, double rate) {
   fit_.pairs = static_cast<std::size_t>(pairs_);
 }
 
+void ClockTracker::finish() {
+  if (chunk_open_) close_chunk();
+}
+
 void ClockTracker::close_chunk() {
   chunk_open_ = false;
-  if (!chunk_counted_ || !std::isfinite(chunk_min_)) return;
+  if (!std::isfinite(chunk_min_)) return;  // no frame of it was stamped by a fitted map
   const double x = static_cast<double>(chunk_index_) * o_.chunk_s;
   resid_.emplace_back(x, chunk_min_);
   while (!resid_.empty() && resid_.front().first < x - o_.window_s) resid_.pop_front();

@@ -638,6 +638,7 @@ int main(int argc, char** argv) {
     });
     for (const std::string& l : b.link->take_log()) std::fprintf(stderr, "marg-recv: %s: %s\n", b.name.c_str(), l.c_str());
   }
+  rx.finish_clocks();
   const bool write_ok = rx.close();
   marg_recv::LinkCounters t;
   std::vector<marg_recv::LinkCounters> all;

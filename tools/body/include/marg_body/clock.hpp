@@ -60,7 +60,7 @@ struct ClockTrackerOptions {
 /// Residual: for each chunk of node time, the lowest (arrival − stamped time) among its frames,
 /// i.e. how far the earliest arrival lay from the map in use. With the right map it is that
 /// chunk's smallest latency above the link's floor (≥ 0, small); a map off by e moves it by
-/// −e. Chunks stamped before the first fit with a rate are not counted. A stamp that steps
+/// −e. Only frames stamped by a map with a rate count. A stamp that steps
 /// back, or forward by more than the arrivals plus 1 s (a restarted node, `time set`), starts
 /// the map again (counted in resets()).
 class ClockTracker {
@@ -69,13 +69,15 @@ class ClockTracker {
   /// One frame: its raw 32-bit stamp and its arrival (receiver seconds). Returns its time on
   /// the receiver's clock (s).
   double add(std::uint32_t raw_us, double arrival_s);
+  /// The end of the stream: the open chunk's residual is counted too.
+  void finish();
   /// The last frame's stamp unwrapped (µs; the first frame since a reset is taken as is).
   /// fit() is in absolute seconds: for reports (a double's resolution at the counter's value).
   [[nodiscard]] std::int64_t node_us() const { return ext_; }
   /// The map has a rate (the pairs spanned min_span_s); before: the offset only.
   [[nodiscard]] bool fitted() const { return fitted_; }
   [[nodiscard]] const ClockFit& fit() const { return fit_; }
-  /// Largest |residual| over the chunks in the window (ms): the live alignment error figure.
+  /// Largest |residual| over the closed chunks in the window (ms): the live alignment error figure.
   [[nodiscard]] double residual_ms() const;
   /// Largest |residual| over every counted chunk (ms), and their RMS.
   [[nodiscard]] double worst_ms() const { return worst_ms_; }
@@ -110,7 +112,6 @@ class ClockTracker {
   ClockFit fit_;                 ///< the same map in absolute seconds (for reports)
   std::int64_t chunk_index_ = 0;
   bool chunk_open_ = false;
-  bool chunk_counted_ = true;
   double chunk_min_ = 0.0;
   std::deque<std::pair<double, double>> resid_;  ///< (chunk node time, residual s) in the window
   double worst_ms_ = 0.0;

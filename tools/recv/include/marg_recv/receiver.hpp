@@ -100,6 +100,10 @@ class Receiver {
   void on_sample(const Sample& in, const std::string& link, Clock::time_point now);
   /// Pushes the recordings to disk (once a second: a killed receiver loses little).
   void flush();
+  /// The end of the streams: every node's clock map counts its last, open second.
+  void finish_clocks() {
+    for (auto& [id, v] : nodes_) v.clock.finish();
+  }
   /// Flushes and closes the recordings; false when a write failed.
   bool close();
 
