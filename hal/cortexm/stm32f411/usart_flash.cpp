@@ -99,10 +99,10 @@ hal::Status FlashStorage::write(std::size_t offset, hal::ConstBytes data) {
   bool ok = flash_wait();
   wr(flash::kCr, flash::kCrPsizeX32 | flash::kCrPg);
   // The sectors are 16 KiB-aligned (linker script): word access is aligned.
-  auto* dst = reinterpret_cast<volatile std::uint32_t*>(reinterpret_cast<std::uintptr_t>(base));
+  const auto dst = reinterpret_cast<hal::cm::Addr>(base);
   for (std::size_t i = 0; ok && i < kSlot / 4; ++i) {
     if (image[i] == 0xFFFFFFFFu) continue;  // erased already
-    dst[i] = image[i];
+    wr(dst + 4u * i, image[i]);
     ok = flash_wait();
   }
   wr(flash::kCr, 0);

@@ -18,6 +18,17 @@ class I2cDevice {
   virtual hal::Status on_transfer(hal::ConstBytes tx, hal::Bytes rx) = 0;
   /// False while the device is not reachable (e.g. behind a disabled bypass switch).
   [[nodiscard]] virtual bool present() const { return true; }
+  /// The read half of on_transfer one byte at a time, for a controller model that clocks the
+  /// bytes in and learns how many there are only when the master NACKs the last one:
+  /// read_begin(tx) with the bytes written before the repeated START, read_next() per byte
+  /// clocked, read_end(n). The same effects as on_transfer(tx, rx) with n bytes. A device
+  /// without it answers Unsupported.
+  virtual hal::Status read_begin(hal::ConstBytes tx) {
+    (void)tx;
+    return hal::Status::Unsupported;
+  }
+  virtual std::uint8_t read_next() { return 0xFF; }
+  virtual void read_end() {}
 };
 
 class VirtualBus final : public hal::I2c {
@@ -30,6 +41,9 @@ class VirtualBus final : public hal::I2c {
     if (addr < 128) devices_[addr] = nullptr;
   }
   hal::Status transfer(std::uint8_t addr, hal::ConstBytes tx, hal::Bytes rx) override;
+  /// The device at addr (nullptr: none attached): for a model of a bus controller that moves
+  /// one byte at a time and asks the device itself (sim/f411's I2C1).
+  [[nodiscard]] I2cDevice* device(std::uint8_t addr) const { return addr < 128 ? devices_[addr] : nullptr; }
 
   struct Counters {
     std::uint64_t transfers = 0;

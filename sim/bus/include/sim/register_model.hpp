@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 
 #include "sim/bus.hpp"
@@ -15,6 +16,11 @@ namespace sim {
 class RegisterModel : public I2cDevice {
  public:
   hal::Status on_transfer(hal::ConstBytes tx, hal::Bytes rx) override;
+  /// Byte-level reads (I2cDevice::read_begin): a register fault is matched against the first
+  /// register only, as the length is not known yet.
+  hal::Status read_begin(hal::ConstBytes tx) override;
+  std::uint8_t read_next() override;
+  void read_end() override;
 
   [[nodiscard]] FaultSet& faults() { return faults_; }
   [[nodiscard]] const FaultSet& faults() const { return faults_; }
@@ -52,6 +58,22 @@ class RegisterModel : public I2cDevice {
   FaultSet faults_;
   std::uint32_t resets_ = 0;
   std::uint32_t writes_ = 0;
+
+ private:
+  /// A read under way: the next register, where it began, how many bytes so far.
+  struct ReadCursor {
+    std::uint16_t r = 0;
+    std::uint16_t first = 0;
+    std::uint8_t sub = 0;
+    bool id_fault = false;
+    std::uint8_t bad_id = 0;
+    std::size_t n = 0;
+    bool open = false;
+  };
+  /// Faults, then the written bytes; the cursor left at the first register to read.
+  hal::Status begin(hal::ConstBytes tx, std::size_t rx_len, ReadCursor& c);
+  std::uint8_t next(ReadCursor& c);
+  ReadCursor cursor_{};
 };
 
 }  // namespace sim
