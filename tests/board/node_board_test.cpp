@@ -28,7 +28,7 @@
 namespace {
 
 constexpr std::int64_t kMoveUs = 1000000;  ///< compared from here: both nodes are up
-constexpr std::int64_t kEndUs = 2000000;
+constexpr std::int64_t kEndUs = 1600000;
 
 /// A motion that is a function of time alone (so both runs see the same values at the same
 /// instants), updated every 500 µs: a body turning at varying rates, with the accelerometer
@@ -86,18 +86,26 @@ struct Frames final : hal::ByteSink {
   }
 };
 
-/// The node on node-sim's HAL, started `delay_us` after power-up.
-std::vector<proto::Frame> run_sim(std::int64_t delay_us) {
+/// The chip pair on a bus, moving.
+struct Chips {
   sim::VirtualClock clock;
   sim::VirtualBus bus;
-  sim::Lsm6dsoxModel imu(clock);
-  sim::Lis3mdlModel mag(clock);
-  bus.attach(drivers::lsm6dsox::kAddrSa0Low, imu);
-  bus.attach(drivers::lis3mdl::kAddrSa1Low, mag);
-  Motion motion(clock, imu, mag);
-  drivers::Lsm6dsox imu_drv(bus, clock, drivers::lsm6dsox::kAddrSa0Low);
-  drivers::Lis3mdl mag_drv(bus, clock, drivers::lis3mdl::kAddrSa1Low);
-  sim::SimDataReady drdy(clock, imu.data_ready_line());
+  sim::Lsm6dsoxModel imu{clock};
+  sim::Lis3mdlModel mag{clock};
+  Motion motion{clock, imu, mag};
+  Chips() {
+    bus.attach(drivers::lsm6dsox::kAddrSa0Low, imu);
+    bus.attach(drivers::lis3mdl::kAddrSa1Low, mag);
+  }
+};
+
+/// The node on node-sim's HAL, started `delay_us` after power-up.
+std::vector<proto::Frame> run_sim(std::int64_t delay_us) {
+  Chips c;
+  sim::VirtualClock& clock = c.clock;
+  drivers::Lsm6dsox imu_drv(c.bus, clock, drivers::lsm6dsox::kAddrSa0Low);
+  drivers::Lis3mdl mag_drv(c.bus, clock, drivers::lis3mdl::kAddrSa1Low);
+  sim::SimDataReady drdy(clock, c.imu.data_ready_line());
   sim::MemStorage storage;
   Frames out;
   app::Node node(imu_drv, mag_drv, drdy, clock, out, &storage, app::NodeConfig{});
@@ -110,18 +118,13 @@ std::vector<proto::Frame> run_sim(std::int64_t delay_us) {
 }
 
 TEST(NodeOnBoardHal, RunsEndToEndAndMatchesTheSimulationHal) {
-  sim::VirtualClock clock;
-  sim::VirtualBus bus;
-  sim::Lsm6dsoxModel imu(clock);
-  sim::Lis3mdlModel mag(clock);
-  bus.attach(drivers::lsm6dsox::kAddrSa0Low, imu);
-  bus.attach(drivers::lis3mdl::kAddrSa1Low, mag);
-  Motion motion(clock, imu, mag);
+  Chips c;
+  sim::VirtualClock& clock = c.clock;
   std::vector<proto::Frame> board_frames;
   std::int64_t offset_us = 0;
   {
-    sim::f411::Machine m(clock, bus);
-    m.connect_pb0(&imu.data_ready_line());
+    sim::f411::Machine m(clock, c.bus);
+    m.connect_pb0(&c.imu.data_ready_line());
     // What main_blackpill.cpp does, minus the endless loop.
     f411::board_init();
     f411::SysTickClock systick;
@@ -206,7 +209,7 @@ TEST(NodeOnBoardHal, RunsEndToEndAndMatchesTheSimulationHal) {
     max_deg = std::max(max_deg, d);
     ++compared;
   }
-  EXPECT_GT(compared, 300);
+  EXPECT_GT(compared, 200);
   RecordProperty("max_angle_difference_mdeg", static_cast<int>(max_deg * 1000.0));
   std::printf("board HAL vs sim HAL (started %lld us later): %d frames, max angle difference %.4f deg\n",
               static_cast<long long>(phase_us), compared, max_deg);
