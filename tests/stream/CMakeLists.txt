@@ -28,3 +28,17 @@ set_tests_properties(stream_e2e_browser_cal PROPERTIES LABELS "e2e;calib")
 # One headless Chromium at a time: the two browser tests pace node-sim against wall time, and
 # two Chromium start-ups at once on 2 cores eat their margins.
 set_tests_properties(stream_e2e_browser stream_e2e_browser_cal PROPERTIES RESOURCE_LOCK chromium)
+
+# marg-recv's clock-map options refused with the reason (exit 2), and an --aligned folder that
+# cannot be made (exit 1).
+set(_expect ${CMAKE_SOURCE_DIR}/tests/body/expect.cmake)
+add_test(NAME recv_cli_max_gap
+  COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:marg-recv>;--serial;/dev/null;--max-gap;0" -DRC=2
+          "-DREGEX=--max-gap '0': seconds > 0" -P ${_expect})
+add_test(NAME recv_cli_clock_window
+  COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:marg-recv>;--serial;/dev/null;--clock-window;3" -DRC=2
+          "-DREGEX=--clock-window '3': seconds >= 4" -P ${_expect})
+add_test(NAME recv_cli_aligned_dir
+  COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:marg-recv>;--serial;/dev/null;--aligned;/proc/no/such/dir" -DRC=1
+          "-DREGEX=--aligned /proc/no/such/dir: " -P ${_expect})
+set_tests_properties(recv_cli_max_gap recv_cli_clock_window recv_cli_aligned_dir PROPERTIES LABELS "body")

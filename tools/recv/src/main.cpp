@@ -68,7 +68,7 @@ int usage() {
       "                     clock and gaps marked), nodeID.sync.csv (raw stamp, arrival: marg-body's\n"
       "                     clock pairs), nodeID.csv (raw-block frames in the recording format)\n"
       "  --max-gap S        a longer step of node time, or lost frames, marks a gap (default 0.1)\n"
-      "  --clock-window S   node time the live clock map looks back over (default 60)\n"
+      "  --clock-window S   node time the live clock map looks back over (default 60, at least 4)\n"
       "  --http [H:]P       live view at http://H:P/ (host default 127.0.0.1)\n"
       "stopping (else: SIGINT/SIGTERM, or the end of every input stream):\n"
       "  --duration S, --frames N (good frames, all nodes), --idle-timeout S (no frame for S s)\n"
@@ -233,9 +233,16 @@ int main(int argc, char** argv) {
     } else if (a == "--aligned" && has) {
       ro.aligned_dir = argv[++i];
     } else if (a == "--max-gap" && has) {
-      if (!parse_double(argv[++i], ro.max_gap_s) || !(ro.max_gap_s > 0)) return usage();
+      if (!parse_double(argv[++i], ro.max_gap_s) || !(ro.max_gap_s > 0)) {
+        std::fprintf(stderr, "marg-recv: --max-gap '%s': seconds > 0\n", argv[i]);
+        return usage();
+      }
     } else if (a == "--clock-window" && has) {
-      if (!parse_double(argv[++i], ro.clock.window_s) || !(ro.clock.window_s >= 2 * ro.clock.min_span_s)) return usage();
+      if (!parse_double(argv[++i], ro.clock.window_s) || !(ro.clock.window_s >= 2 * ro.clock.min_span_s)) {
+        std::fprintf(stderr, "marg-recv: --clock-window '%s': seconds >= %g (twice the span before a rate)\n",
+                     argv[i], 2 * ro.clock.min_span_s);
+        return usage();
+      }
     } else if (a == "--http" && has) {
       http_spec = argv[++i];
     } else if (a == "--web-dir" && has) {
