@@ -88,12 +88,21 @@ assert r.returncode == 0, f"marg-body on marg-recv's files: exit status {r.retur
 bdrift = {int(m.group(1)): float(m.group(2)) for m in re.finditer(r"^node (\d+) .*drift=([-+0-9.]+) ppm", r.stdout, re.M)}
 assert abs(bdrift[1] - 80) < 75 and abs(bdrift[2] + 100) < 75, bdrift
 assert re.search(r"^node 1 .*gaps=1 ", r.stdout, re.M), "node 1's stall is not a gap in marg-body"
-vals = [float(row["shoulder_r_elevation"]) for row in csv.DictReader(open(d + "/out/joints.csv"))]
-ok = [v for v in vals if not math.isnan(v)]
-empty = len(vals) - len(ok)
-assert len(ok) > 250 and 25 <= empty < 60, (len(ok), empty)  # the 0.4 s stall at 100 Hz, plus the ends
-assert max(abs(v) for v in ok) < 1.0, max(abs(v) for v in ok)
-print(f"marg-body: drift {bdrift[1]:+.2f} / {bdrift[2]:+.2f} ppm, {len(ok)} rows, {empty} empty, "
-      f"shoulder elevation max {max(abs(v) for v in ok):.3f} deg")
+# Where both nodes have data: the joint is there, except inside node 1's stall (receiver time
+# from its aligned file: the frame before the gap and the first after it).
+al1 = list(csv.DictReader(open(f"{d}/al/node1.aligned.csv")))
+al2 = list(csv.DictReader(open(f"{d}/al/node2.aligned.csv")))
+k = next(i for i, r in enumerate(al1) if float(r["gap_s"]) > 0)
+g0, g1 = float(al1[k - 1]["t"]), float(al1[k]["t"])
+lo = max(float(al1[0]["t"]), float(al2[0]["t"])) + 0.05
+hi = min(float(al1[-1]["t"]), float(al2[-1]["t"])) - 0.05
+rows = [(float(row["t"]), float(row["shoulder_r_elevation"])) for row in csv.DictReader(open(d + "/out/joints.csv"))]
+inside = [v for t, v in rows if g0 + 0.02 < t < g1 - 0.02]
+both = [v for t, v in rows if lo < t < hi and not (g0 - 0.02 <= t <= g1 + 0.02)]
+assert len(inside) >= 30 and all(math.isnan(v) for v in inside), inside
+assert len(both) > 200 and not any(math.isnan(v) for v in both), (len(both), sum(math.isnan(v) for v in both))
+assert max(abs(v) for v in both) < 1.0, max(abs(v) for v in both)
+print(f"marg-body: drift {bdrift[1]:+.2f} / {bdrift[2]:+.2f} ppm, {len(both)} rows with both nodes, "
+      f"{len(inside)} empty inside the stall, shoulder elevation max {max(abs(v) for v in both):.3f} deg")
 EOF
 echo "PASS: two node clocks (+80, -100 ppm, one wrapping) aligned live within 1 ms of node-sim's truth, the stall marked; marg-body reads marg-recv's files"
