@@ -31,7 +31,7 @@ struct Board : ::testing::Test {
 
   void SetUp() override {
     bus.attach(kImu, imu);
-    f411::board_init();
+    ASSERT_EQ(f411::board_init(), hal::Status::Ok);
     systick.start();
     i2c.init();
     m.clear_bus_events();
@@ -77,6 +77,19 @@ TEST_F(Board, ClockTreeAndPinsAsRm0383Asks) {
   EXPECT_EQ((m.reg(ga + 0x24) >> 4) & 0xFFu, 0x77u);  // AF7 = USART1
   EXPECT_EQ(m.reg(gb + 0x00) & 3u, 0u);   // PB0 input
   EXPECT_EQ(m.reg(gb + 0x0C) & 3u, 2u);   // pull-down
+}
+
+TEST(BoardInit, APllThatNeverLocksIsATimeoutNotAHang) {
+  sim::VirtualClock clock{1000};
+  sim::VirtualBus bus;
+  sim::f411::Machine m{clock, bus};
+  m.pll_never_locks(true);
+  const std::int64_t t0 = m.now_ns();
+  EXPECT_EQ(f411::board_init(), hal::Status::Timeout);
+  EXPECT_EQ(m.sysclk_hz(), 16000000u);  // still on the HSI: not switched to a dead PLL
+  // kClockPolls reads of RCC_CR (100 ns each in the model), then it gives up.
+  EXPECT_GE(m.now_ns() - t0, static_cast<std::int64_t>(f411::kClockPolls) * sim::f411::Machine::kAccessNs);
+  EXPECT_TRUE(m.violations().empty()) << sim::f411::join(m.violations());
 }
 
 TEST_F(Board, I2cTimingRegistersGive400kHz) {

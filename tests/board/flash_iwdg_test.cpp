@@ -22,7 +22,7 @@ struct Flash : ::testing::Test {
   sim::VirtualBus bus;
   sim::f411::Machine m{clock, bus};
   f411::FlashStorage st;
-  void SetUp() override { f411::board_init(); }
+  void SetUp() override { ASSERT_EQ(f411::board_init(), hal::Status::Ok); }
   void TearDown() override { EXPECT_TRUE(m.violations().empty()) << sim::f411::join(m.violations()); }
 };
 
@@ -71,12 +71,12 @@ TEST_F(Flash, AbRecordSurvivesAPowerCutAtEveryFlashStep) {
   for (std::uint32_t k = 0; k < steps; ++k) {
     std::memcpy(m.flash(), before.data(), before.size());
     m.power_on();
-    f411::board_init();
+    ASSERT_EQ(f411::board_init(), hal::Status::Ok);
     m.cut_power_after(static_cast<int>(k));
     (void)calib::ab::store(st, 5, hal::ConstBytes(p2.data(), p2.size()));  // cut off
     ASSERT_TRUE(m.power_cut()) << k;
     m.power_on();  // the next boot
-    f411::board_init();
+    ASSERT_EQ(f411::board_init(), hal::Status::Ok);
     std::uint8_t out[256];
     std::size_t len = 0;
     std::uint16_t version = 0;

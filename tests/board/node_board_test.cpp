@@ -132,7 +132,7 @@ TEST(NodeOnBoardHal, RunsEndToEndAndMatchesTheSimulationHal) {
     sim::f411::Machine m(clock, c.bus);
     m.connect_pb0(&c.imu.data_ready_line());
     // What main_blackpill.cpp does, minus the endless loop.
-    f411::board_init();
+    ASSERT_EQ(f411::board_init(), hal::Status::Ok);
     f411::SysTickClock systick;
     systick.start();
     // The board's µs count (frames' stamps) starts at start(); its millisecond counter is the

@@ -24,6 +24,13 @@ void pin_mode(std::uint32_t port, unsigned pin, std::uint32_t mode, std::uint32_
   const unsigned s = 4 * (pin % 8);
   hal::cm::modify(afr, 0xFu << s, af << s);
 }
+
+/// Polls until (reg & mask) == want, at most f411::kClockPolls reads.
+bool wait_field(std::uint32_t reg, std::uint32_t mask, std::uint32_t want) {
+  for (std::uint32_t i = 0; i < f411::kClockPolls; ++i)
+    if ((rd(reg) & mask) == want) return true;
+  return false;
+}
 }  // namespace
 
 extern "C" void marg_default_handler();
@@ -55,25 +62,22 @@ extern "C" __attribute__((section(".isr_vector.irq"), used)) const IrqTable marg
 
 namespace f411 {
 
-void board_init() {
+hal::Status board_init() {
   // Power interface clock, regulator scale 1 (needed above 84 MHz: PWR_CR VOS = 11).
   hal::cm::set_bits(rcc::kApb1Enr, 1u << 28);
   (void)rd(rcc::kApb1Enr);
   hal::cm::modify(0x40007000u, 3u << 14, 3u << 14);
   // Flash: 3 wait states for 90-100 MHz at 2.7-3.6 V (RM0383 table 5), prefetch + caches.
   wr(flash::kAcr, 3u | (1u << 8) | (1u << 9) | (1u << 10));
-  while ((rd(flash::kAcr) & 0xFu) != 3u) {
-  }
+  if (!wait_field(flash::kAcr, 0xFu, 3u)) return hal::Status::Timeout;
   // PLL from HSI: 16 MHz / M 8 = 2 MHz, × N 96 = 192 MHz VCO, / P 2 = 96 MHz, / Q 4 = 48 MHz.
   wr(rcc::kPllCfgr, 8u | (96u << 6) | (0u << 16) | (0u << 22) | (4u << 24));
   hal::cm::set_bits(rcc::kCr, 1u << 24);  // PLLON
-  while ((rd(rcc::kCr) & (1u << 25)) == 0) {
-  }
+  if (!wait_field(rcc::kCr, 1u << 25, 1u << 25)) return hal::Status::Timeout;  // PLLRDY
   // AHB /1, APB1 /2 (PPRE1 = 100), APB2 /1; then switch SYSCLK to the PLL.
   hal::cm::modify(rcc::kCfgr, (0xFu << 4) | (7u << 10) | (7u << 13), (4u << 10));
   hal::cm::modify(rcc::kCfgr, 3u, 2u);
-  while (((rd(rcc::kCfgr) >> 2) & 3u) != 2u) {
-  }
+  if (!wait_field(rcc::kCfgr, 3u << 2, 2u << 2)) return hal::Status::Timeout;  // SWS = PLL
   // GPIOA, GPIOB, GPIOC clocks; SYSCFG (EXTI routing); I2C1; USART1.
   hal::cm::set_bits(rcc::kAhb1Enr, 0x7u);
   hal::cm::set_bits(rcc::kApb2Enr, (1u << 14) | (1u << 4));
@@ -86,6 +90,7 @@ void board_init() {
   pin_mode(gpio::kA, 9, 2, 7, false, 0);
   pin_mode(gpio::kA, 10, 2, 7, false, 1);
   pin_mode(gpio::kB, 0, 0, 0, false, 2);
+  return hal::Status::Ok;
 }
 
 void SysTickClock::start() {

@@ -19,8 +19,13 @@ constexpr std::uint32_t kSysClkHz = 96000000u;  ///< HSI 16 MHz → PLL (M 8, N 
 constexpr std::uint32_t kApb1Hz = 48000000u;    ///< APB1 ≤ 50 MHz: /2
 constexpr std::uint32_t kApb2Hz = 96000000u;
 
+/// Register reads board_init allows each wait (flash latency taken, PLL locked, clock
+/// switched): at least 6.25 ms at the 16 MHz HSI it runs on, one read a cycle at the most.
+constexpr std::uint32_t kClockPolls = 100000;
 /// Clock tree (PLL from HSI, 3 flash wait states), GPIO clocks, pins of I2C1/USART1/EXTI.
-void board_init();
+/// Timeout when one of its waits does not end within kClockPolls reads (a PLL that does not
+/// lock): the clock tree is then not set up and the caller resets the board.
+[[nodiscard]] hal::Status board_init();
 
 /// hal::Clock on SysTick: a 1 kHz interrupt counts milliseconds, the counter gives the µs.
 class SysTickClock final : public hal::Clock {

@@ -277,7 +277,7 @@ std::uint32_t Machine::read(std::uintptr_t a) {
   } else if (in(a, kRcc, 0x400)) {
     switch (a - kRcc) {
       case 0x00:
-        if (pll_ready_at_ >= 0 && t_ns_ >= pll_ready_at_) rcc_cr_ |= 1u << 25;  // PLLRDY once locked
+        if (pll_ready_at_ >= 0 && t_ns_ >= pll_ready_at_ && !pll_dead_) rcc_cr_ |= 1u << 25;  // PLLRDY once locked
         v = rcc_cr_;
         break;
       case 0x04: v = rcc_pllcfgr_; break;

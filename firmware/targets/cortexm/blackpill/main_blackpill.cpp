@@ -8,13 +8,15 @@
 #include "drivers/lis3mdl.hpp"
 #include "drivers/lsm6dsox.hpp"
 #include "hal/cortexm/mmio.hpp"
+#include "hal/cortexm/startup.hpp"
 
 namespace {
 constexpr std::uint32_t kBaud = 460800;  // 285 Hz × ~31-byte frames ≈ 89 kbit/s on the wire
 }
 
 int main() {
-  f411::board_init();
+  // A clock tree that does not come up (the PLL does not lock): reset and try again.
+  if (f411::board_init() != hal::Status::Ok) marg_board_fault(0);
   static f411::SysTickClock clock;
   clock.start();
   static f411::Usart1Sink uart(clock, kBaud);

@@ -56,6 +56,8 @@ class Machine {
   void pb0_edge_at_ns(std::int64_t t) { pb0_edges_.push_back(t); }
   /// When SysTick next reaches zero (its interrupt), ns; -1 when it is off.
   [[nodiscard]] std::int64_t next_systick_ns() const;
+  /// The PLL never reports PLLRDY (a fault of the part).
+  void pll_never_locks(bool on) { pll_dead_ = on; }
   /// A slave holds SDA low until it has seen `pulses` SCL pulses (-1: for ever; 0: released).
   void hold_sda(int pulses) { sda_hold_ = pulses; }
   /// I2C1 stops moving (a slave stretching SCL for ever): no flag is set any more.
@@ -148,6 +150,7 @@ class Machine {
   std::uint32_t rcc_cr_ = 0, rcc_pllcfgr_ = 0, rcc_cfgr_ = 0, rcc_apb1rstr_ = 0, rcc_ahb1enr_ = 0,
                 rcc_apb1enr_ = 0, rcc_apb2enr_ = 0, pwr_cr_ = 0, flash_acr_ = 0;
   std::int64_t pll_ready_at_ = -1;
+  bool pll_dead_ = false;
 
   // GPIO A, B, C: MODER, OTYPER, OSPEEDR, PUPDR, ODR, AFRL, AFRH
   struct Port {
