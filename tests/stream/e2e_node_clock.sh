@@ -2,21 +2,38 @@
 # node-sim's clock error and link latency (--clock-offset-us, --clock-ppm, --latency-jitter-us,
 # --truth): the frames' stamps start at the offset and wrap at 2^32, the truth file lists every
 # frame on the link, its stamps run PPM fast against the wall instants they stand for, and
-# every frame left after its instant, by the latency asked for on average. The options that
-# act against the wall clock are refused without --speed.
+# every frame left after its instant, by the latency asked for on average; with --start-at two
+# node-sims put the recording's start on one wall instant. The options that act against the
+# wall clock are refused without --speed.
 source "$(dirname "$0")/e2e_lib.sh"
 : "${MARG_SCENARIO:?}"
 need python3
 "$MARG_SCENARIO" --name static --seed 1 --duration 2 --rate 200 --out "$T/rec.csv" 2>"$T/scenario.err"
 # The counter starts 1 s before its wrap: it wraps 1 s into the stream.
 OFFSET=$(( (1 << 32) - 1000000 ))
+# Both node-sims start the recording on one wall instant, 0.5 s from now (--start-at).
+START=$(python3 -c 'import time; print("%.6f" % (time.monotonic() + 0.5))')
 "$NODE_SIM" --recording "$T/rec.csv" --serial-file "$T/stream.bin" --speed 1 --node-id 5 --out "$T/sim.csv" \
   --clock-offset-us $OFFSET --clock-ppm 80 --latency-jitter-us 500 --latency-seed 7 --truth "$T/truth.csv" \
-  2>"$T/sim.err" || fail "node-sim failed"
+  --start-at "$START" 2>"$T/sim.err" &
+S1=$!; PIDS+=($S1)
+"$NODE_SIM" --recording "$T/rec.csv" --serial-file "$T/stream2.bin" --speed 1 --node-id 6 --clock-ppm -100 \
+  --truth "$T/truth2.csv" --start-at "$START" 2>"$T/sim2.err" &
+S2=$!; PIDS+=($S2)
+wait_pid 30 "$S1" || fail "node-sim failed"
+wait_pid 30 "$S2" || fail "node-sim 2 failed"
 "$MARG_RECV" --serial "$T/stream.bin" --out-all "$T/all.csv" --quiet 2>"$T/recv.err" || fail "marg-recv failed"
-python3 - "$T" $OFFSET <<'EOF' || fail "truth check"
+python3 - "$T" $OFFSET "$START" <<'EOF' || fail "truth check"
 import csv, sys
-d, offset = sys.argv[1], int(sys.argv[2])
+d, offset, start = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
+# --start-at: the recording's first row (t = 0) stands for the same wall instant on both nodes,
+# and no frame left before it.
+t2 = list(csv.DictReader(open(d + "/truth2.csv")))
+for tr in (list(csv.DictReader(open(d + "/truth.csv"))), t2):
+    assert abs(float(tr[0]["true_s"]) - start) < 2e-6, (tr[0], start)
+    assert min(float(r["sent_s"]) for r in tr) >= start, start
+# Node 6 runs 100 ppm slow: its 400th frame (2 s of its clock) stands for 200 us later.
+assert abs(float(t2[400]["true_s"]) - start - 2.0 / (1 - 100e-6)) < 2e-6, t2[400]
 truth = list(csv.DictReader(open(d + "/truth.csv")))
 frames = list(csv.DictReader(open(d + "/all.csv")))
 assert len(truth) == len(frames) > 350, (len(truth), len(frames))
@@ -48,4 +65,7 @@ expect_eq "$rc" 2 "--clock-ppm without --speed: exit status"
 grep -q "need --speed > 0" "$T/refuse.err" || fail "no reason for the refusal"
 rc=0; "$NODE_SIM" --recording "$T/rec.csv" --out "$T/x.csv" --speed 1 --clock-ppm 1001 2>/dev/null || rc=$?
 expect_eq "$rc" 2 "--clock-ppm 1001: exit status"
+rc=0; "$NODE_SIM" --recording "$T/rec.csv" --out "$T/x.csv" --start-at 1 2>"$T/refuse.err" || rc=$?
+expect_eq "$rc" 2 "--start-at without a link: exit status"
+grep -q "start-at paces a link" "$T/refuse.err" || fail "no reason for the --start-at refusal"
 echo "PASS: node-sim clock offset, wrap, drift and link latency against its truth file"

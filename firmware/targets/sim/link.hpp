@@ -56,6 +56,13 @@ class LinkSink final : public hal::ByteSink {
     jitter_mean_us_ = mean_us;
     rng_.seed(seed);
   }
+  /// Anchors the pacing: the virtual instant v_us happens at the wall instant wall_ns
+  /// (steady_clock ns since its epoch) instead of at the first write; writes before it wait.
+  void anchor(std::int64_t v_us, std::int64_t wall_ns) {
+    started_ = true;
+    v0_us_ = v_us;
+    w0_ = std::chrono::steady_clock::time_point(std::chrono::nanoseconds(wall_ns));
+  }
   /// The wall time (steady_clock, ns since its epoch) at which the virtual instant v_us
   /// happens: the truth a receiver's clock alignment should find. Valid once pacing started.
   [[nodiscard]] std::int64_t wall_ns_at(std::int64_t v_us) const;

@@ -11,7 +11,7 @@
 //            [--serial PATH [--baud N] | --serial-file FILE | --tcp HOST:PORT] [--speed X]
 //            [--write-timeout MS] [--commands FILE] [--replies FILE] [--fifo]
 //            [--clock-offset-us US] [--clock-ppm PPM] [--latency-jitter-us US] [--latency-seed N]
-//            [--truth FILE]
+//            [--truth FILE] [--start-at S]
 // The node's clock (its frames' stamps) can start at an offset and, against the wall clock of
 // a paced link, run fast or slow; the link can add a seeded latency. --truth then writes,
 // per frame sent, the wall instant its stamp stands for: what a receiver's alignment of the
@@ -21,6 +21,7 @@
 // script's commands (and any others) are printed on stderr or written to --replies.
 // SPEC syntax: sim/bus/include/sim/fault.hpp (e.g. lis3mdl:nack@reg=0x28,from=2.0s,count=10).
 #include <cinttypes>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -103,6 +104,8 @@ int usage() {
                "  --latency-jitter-us US  each frame held back by an exponential latency of mean US,\n"
                "               in order (a frame never overtakes the one before); needs --speed > 0\n"
                "  --latency-seed N  seed of that latency (default 1)\n"
+               "  --start-at S  the recording's t = 0 happens at S, seconds of the steady clock (Linux\n"
+               "               CLOCK_MONOTONIC), so several node-sims replay in step (needs a link, --speed > 0)\n"
                "  --truth FILE  per frame sent on the link: node,seq,node_us,true_s,sent_s — the raw\n"
                "               stamp, the wall instant it stands for and when it left (steady clock, s)\n"
                "  (--out or a link is required)\n"
@@ -122,7 +125,7 @@ int usage() {
 int main(int argc, char** argv) {
   std::string recording, out_path, chips = "lsm6dsox+lis3mdl", cal_path, serial_path, tcp_addr, storage_path;
   std::string commands_path, replies_path, truth_path;
-  double clock_ppm = 0.0, jitter_us = 0.0;
+  double clock_ppm = 0.0, jitter_us = 0.0, start_at = -1.0;
   unsigned long long clock_offset_us = 0, latency_seed = 1;
   unsigned long baud = 115200, write_timeout_ms = 5000;
   double speed = 0.0;
@@ -180,6 +183,7 @@ int main(int argc, char** argv) {
       (a == "--latency-seed" ? latency_seed : clock_offset_us) = x;
     }
     else if (a == "--truth") { if (!value(truth_path)) return usage(); }
+    else if (a == "--start-at") { if (!value(v) || !parse_num(v, 0.0, 1e12, start_at)) return usage(); }
     else if (a == "--chip-error") {
       if (!value(v)) return usage();
       std::string err;
@@ -213,6 +217,10 @@ int main(int argc, char** argv) {
   }
   if ((clock_ppm != 0.0 || jitter_us > 0.0) && !(speed > 0.0)) {
     std::fprintf(stderr, "node-sim: --clock-ppm and --latency-jitter-us act against the wall clock: they need --speed > 0\n");
+    return 2;
+  }
+  if (start_at >= 0.0 && (!(speed > 0.0) || (serial_path.empty() && tcp_addr.empty()))) {
+    std::fprintf(stderr, "node-sim: --start-at paces a link: it needs --serial, --serial-file or --tcp and --speed > 0\n");
     return 2;
   }
   if (!truth_path.empty() && (!(speed > 0.0) || (serial_path.empty() && tcp_addr.empty()) ||
@@ -300,6 +308,11 @@ int main(int argc, char** argv) {
     link = std::make_unique<sim::LinkSink>(*transport, rig.clock, speed);
     link->set_clock_ppm(clock_ppm);
     link->set_latency_jitter(jitter_us, latency_seed);
+  }
+  if (link && start_at >= 0.0) {
+    sim::LinkSink* l = link.get();
+    const auto wall_ns = static_cast<std::int64_t>(std::llround(start_at * 1e9));
+    rig.on_recording_start = [l, wall_ns](std::int64_t t0) { l->anchor(t0, wall_ns); };
   }
   std::unique_ptr<TruthSink> truth;
   if (link && !truth_path.empty()) truth = std::make_unique<TruthSink>(*link);

@@ -254,6 +254,7 @@ bool run_recording(Rig& rig, const marg_host::Recording& rec, const std::vector<
   const std::int64_t now = rig.clock.now_us();
   t0 = now < kReplayOriginUs ? kReplayOriginUs : (now / 1000 + 1) * 1000;
   node.set_time_origin(t0 - rig.time_offset_us);
+  if (rig.on_recording_start) rig.on_recording_start(t0);
   node.set_downlink(downlink);
   if (script != nullptr) script->set_origin(t0);
   for (const FaultSpec& f : faults) {

@@ -40,6 +40,9 @@ class Rig {
   /// The node's µs counter at the recording start (node-sim --clock-offset-us): its frames'
   /// stamps are offset + µs since then, modulo 2^32 on the wire.
   std::int64_t time_offset_us = 0;
+  /// Called once the recording's start on the virtual clock (t0) is known, before its first
+  /// row (node-sim --start-at anchors its wall-clock pacing there).
+  std::function<void(std::int64_t t0_us)> on_recording_start;
   MemStorage storage;
   std::unique_ptr<drivers::ImuDriver> imu;
   std::unique_ptr<drivers::MagDriver> mag;
