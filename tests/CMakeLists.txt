@@ -9,4 +9,10 @@ function(marg_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
+# Test programs at -O0 under the sanitizer build (the libraries they test are at -O1 there:
+# the top-level CMakeLists.txt).
+if(MARG_SANITIZE AND NOT MARG_FUZZ AND CMAKE_BUILD_TYPE STREQUAL "Debug")
+  add_compile_options(-O0)
+endif()
+
 marg_add_subdirs()

@@ -3,6 +3,11 @@
 # and builds the `arm` preset (toolchain/arm-none-eabi.cmake) into MARG_ARM_BUILD_DIR; the
 # other tests run the images with semihosting and compare with marg-qemu-ref, which runs the
 # same thing on the host (node-sim's rig, the cores) over the same binary recording.
+# Not in the sanitizer build: its test preset leaves out the label `qemu` (the images are the
+# release stage's), so the host references would be built for nothing.
+if(MARG_SANITIZE)
+  return()
+endif()
 add_executable(marg-qemu-ref qemu_ref.cpp)
 target_include_directories(marg-qemu-ref PRIVATE ${CMAKE_SOURCE_DIR}/firmware/targets/cortexm/include)
 target_link_libraries(marg-qemu-ref PRIVATE marg_node_rig marg_core marg_formats marg_warnings)
