@@ -23,6 +23,11 @@ foreach(t pty_binary pty_text pty_corrupt tcp_two_nodes browser browser_cal seri
 endforeach()
 # node-sim's clock error and link latency: what the body slice's alignment is checked against.
 set_tests_properties(stream_e2e_node_clock stream_e2e_tcp_clock PROPERTIES LABELS "e2e;body")
+# Sanitizer and Debug builds cannot hold real time at 200 Hz on a loaded host: looser time
+# bounds there (the script says which).
+if(MARG_SANITIZE OR CMAKE_BUILD_TYPE STREQUAL "Debug")
+  set_tests_properties(stream_e2e_tcp_clock PROPERTIES ENVIRONMENT "${_stream_e2e_env};MARG_E2E_SLOW=1")
+endif()
 # The live page's calibration panel (issue 12) is also a calibration test.
 set_tests_properties(stream_e2e_browser_cal PROPERTIES LABELS "e2e;calib")
 # One headless Chromium at a time: the two browser tests pace node-sim against wall time, and

@@ -514,8 +514,11 @@ int main(int argc, char** argv) {
         for (int k = 0; k < 16; ++k) {
           const ssize_t n = ::read(in.fd, buf.data(), buf.size());
           if (n > 0) {
+            // The arrival time of these bytes: after the read returned (never before they came;
+            // the poll's time would be early for bytes that came while earlier ones were decoded).
+            const Clock::time_point arrived = Clock::now();
             in.dec->feed(hal::ConstBytes(buf.data(), static_cast<std::size_t>(n)),
-                         [&](const marg_recv::Sample& s) { on_sample(s, in.name, now); });
+                         [&](const marg_recv::Sample& s) { on_sample(s, in.name, arrived); });
             if (max_frames > 0 && rx.frames() >= max_frames) break;
             continue;
           }
@@ -557,7 +560,8 @@ int main(int argc, char** argv) {
     for (BleInput& b : bles) {
       const bool was_ended = b.link->ended();
       b.link->handle([&](hal::ConstBytes data) {
-        b.dec->feed(data, [&](const marg_recv::Sample& s) { on_sample(s, b.name, now); });
+        const Clock::time_point arrived = Clock::now();
+        b.dec->feed(data, [&](const marg_recv::Sample& s) { on_sample(s, b.name, arrived); });
       });
       for (const std::string& l : b.link->take_log()) std::fprintf(stderr, "marg-recv: %s: %s\n", b.name.c_str(), l.c_str());
       if (!was_ended && b.link->failed()) input_failed = true;
