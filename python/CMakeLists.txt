@@ -29,6 +29,7 @@ if(MARG_BUILD_TESTS)
   # The C++ side of the comparison: marg-eval's own code (marg_eval_lib) over a recording.
   add_executable(marg-py-ref tests/py_ref.cpp)
   target_link_libraries(marg-py-ref PRIVATE marg_eval_lib marg_warnings)
+  target_include_directories(marg-py-ref PRIVATE src)  # batch.hpp: the module's loop, for the benchmark
   add_test(NAME python.pytest
            COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
   set_tests_properties(python.pytest PROPERTIES LABELS python TIMEOUT 300 ENVIRONMENT

@@ -266,22 +266,6 @@ Quatd truth_nwu(const Recording& rec, std::size_t i) {
   return rec.truth_frame == TruthFrame::ENU ? marg::enu_to_nwu<double>(q) : q;
 }
 
-marg::MargSample SampleConverter::convert(const RecordingRow& row) {
-  marg::MargSample s;
-  s.t_us = static_cast<std::int64_t>(std::llround(row.t_s * 1e6));
-  s.gyr = row.gyr.cast<float>();
-  s.acc = row.acc.cast<float>();
-  s.mag = row.mag.cast<float>();
-  if (row.mag_new >= 0) {
-    s.mag_fresh = row.mag_new == 1;
-  } else {
-    s.mag_fresh = !have_prev_ || row.mag != prev_mag_;
-  }
-  prev_mag_ = row.mag;
-  have_prev_ = true;
-  return s;
-}
-
 RecordingWriter::~RecordingWriter() {
   if (gz_ != nullptr) gzclose(static_cast<gzFile>(gz_));
 }

@@ -21,6 +21,7 @@
 #include "marg/fqa.hpp"
 #include "marg/gda.hpp"
 #include "marg/kf.hpp"
+#include "batch.hpp"
 #include "marg_host/metrics.hpp"
 #include "marg_host/recording.hpp"
 
@@ -30,7 +31,6 @@ namespace {
 
 using F64 = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
-constexpr float kNaNf = std::numeric_limits<float>::quiet_NaN();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // ---- settings: one table per struct, C++ names, a rule per field ----------------------------
@@ -360,65 +360,6 @@ Inputs check_inputs(const py::object& t, const py::object& gyr, const py::object
   return in;
 }
 
-/// The float-core shape every binding wraps: update(), orientation() as a float quaternion,
-/// flags, and the gyro bias (rad/s) where the core has one.
-struct AgofCore {
-  using Settings = marg::AgofSettings;
-  static constexpr bool kHasBias = true;
-  explicit AgofCore(const Settings& s) : f(s) {}
-  marg::Agof f;
-  marg::UpdateStatus update(const marg::MargSample& s) { return f.update(s); }
-  bool initialised() const { return f.initialised(); }
-  marg::Quat quat() const { return f.orientation(); }
-  std::uint16_t flags() const { return f.diagnostics().flags; }
-  marg::Vec3 bias() const { return f.diagnostics().gyro_bias; }
-  void reset() { f.reset(); }
-};
-
-struct AgofFixedCore {
-  using Settings = marg::AgofSettings;
-  static constexpr bool kHasBias = true;
-  explicit AgofFixedCore(const Settings& s) : f(marg::to_fixed(s)) {}
-  marg::AgofFixed f;
-  marg::UpdateStatus update(const marg::MargSample& s) { return f.update(marg::to_fixed(s)); }
-  bool initialised() const { return f.initialised(); }
-  marg::Quat quat() const { return marg::to_float(f.orientation()); }
-  std::uint16_t flags() const { return f.diagnostics().flags; }
-  marg::Vec3 bias() const {
-    const auto& b = f.diagnostics().gyro_bias_q30;
-    constexpr float k = 1.0f / 1073741824.0f;
-    return marg::Vec3(static_cast<float>(b[0]) * k, static_cast<float>(b[1]) * k, static_cast<float>(b[2]) * k);
-  }
-  void reset() { f.reset(); }
-};
-
-template <typename Core, typename Settings>
-struct PlainCore {
-  static constexpr bool kHasBias = true;
-  explicit PlainCore(const Settings& s) : f(s) {}
-  Core f;
-  marg::UpdateStatus update(const marg::MargSample& s) { return f.update(s); }
-  bool initialised() const { return f.initialised(); }
-  marg::Quat quat() const { return f.orientation(); }
-  std::uint16_t flags() const { return f.diagnostics().flags; }
-  marg::Vec3 bias() const { return f.gyro_bias(); }
-  void reset() { f.reset(); }
-};
-using GdaCore = PlainCore<marg::Gda, marg::GdaSettings>;
-using KfCore = PlainCore<marg::Kf, marg::KfSettings>;
-
-struct FqaCore {
-  static constexpr bool kHasBias = false;
-  explicit FqaCore(const marg::FqaSettings& s) : f(s) {}
-  marg::Fqa f;
-  marg::UpdateStatus update(const marg::MargSample& s) { return f.update(s); }
-  bool initialised() const { return f.initialised(); }
-  marg::Quat quat() const { return f.orientation(); }
-  std::uint16_t flags() const { return f.diagnostics().flags; }
-  marg::Vec3 bias() const { return marg::Vec3::Zero(); }
-  void reset() { f.reset(); }
-};
-
 /// A core with the sample converter's state, so process() called chunk by chunk gives what
 /// one call over the whole series gives.
 template <typename Core, typename Settings>
@@ -438,40 +379,21 @@ class Runner {
     py::array_t<float> quat({n, py::ssize_t{4}});
     py::array_t<std::uint8_t> status(n);
     py::array_t<std::uint16_t> flags(n);
-    py::array_t<float> bias({n, py::ssize_t{3}});
+    py::object bias = py::none();
+    marg_py::BatchOut out{quat.mutable_data(), status.mutable_data(), flags.mutable_data(), nullptr};
+    if constexpr (Core::kHasBias) {
+      py::array_t<float> b({n, py::ssize_t{3}});
+      out.bias = b.mutable_data();
+      bias = std::move(b);
+    }
+    const marg_py::BatchIn bin{in.t.data(), in.gyr.data(), in.acc.data(), in.mag.data(),
+                               in.have_mag_new ? in.mag_new.data() : nullptr};
     {
-      const double* tp = in.t.data();
-      const double* g = in.gyr.data();
-      const double* a = in.acc.data();
-      const double* m = in.mag.data();
-      const std::int8_t* mn = in.have_mag_new ? in.mag_new.data() : nullptr;
-      float* qo = quat.mutable_data();
-      std::uint8_t* so = status.mutable_data();
-      std::uint16_t* fo = flags.mutable_data();
-      float* bo = bias.mutable_data();
       py::gil_scoped_release unlocked;
-      marg_host::RecordingRow row;
-      for (py::ssize_t i = 0; i < n; ++i) {
-        row.t_s = tp[i];
-        row.gyr = marg_host::Vec3d(g[3 * i], g[3 * i + 1], g[3 * i + 2]);
-        row.acc = marg_host::Vec3d(a[3 * i], a[3 * i + 1], a[3 * i + 2]);
-        row.mag = marg_host::Vec3d(m[3 * i], m[3 * i + 1], m[3 * i + 2]);
-        row.mag_new = mn != nullptr ? mn[i] : -1;
-        so[i] = static_cast<std::uint8_t>(core_.update(conv_.convert(row)));
-        fo[i] = core_.flags();
-        if (core_.initialised()) {
-          const marg::Quat q = core_.quat();
-          for (int k = 0; k < 4; ++k) qo[4 * i + k] = q[k];
-        } else {
-          for (int k = 0; k < 4; ++k) qo[4 * i + k] = kNaNf;
-        }
-        const marg::Vec3 b = core_.bias();
-        for (int k = 0; k < 3; ++k) bo[3 * i + k] = b[k];
-      }
+      marg_py::run_batch(core_, conv_, static_cast<std::size_t>(n), bin, out);
     }
     py::object ns = py::module_::import("types").attr("SimpleNamespace");
-    return ns(py::arg("quat") = quat, py::arg("status") = status, py::arg("flags") = flags,
-              py::arg("bias") = Core::kHasBias ? py::object(bias) : py::object(py::none()));
+    return ns(py::arg("quat") = quat, py::arg("status") = status, py::arg("flags") = flags, py::arg("bias") = bias);
   }
 
  private:
@@ -659,9 +581,9 @@ PYBIND11_MODULE(marg, m) {
   bind_settings(m, "FqaSettings", fqa_table()).def_static("paper", &marg::FqaSettings::paper);
 
   const auto any = [](const auto&) {};
-  bind_filter<AgofCore, marg::AgofSettings>(m, "Agof", "AGOF, float core (marg::Agof)", agof_table(),
+  bind_filter<marg_py::AgofCore, marg::AgofSettings>(m, "Agof", "AGOF, float core (marg::Agof)", agof_table(),
                                             "AgofSettings", &marg::AgofSettings::product_default, any);
-  bind_filter<AgofFixedCore, marg::AgofSettings>(
+  bind_filter<marg_py::AgofFixedCore, marg::AgofSettings>(
       m, "AgofFixed", "AGOF, fixed-point core (marg::AgofFixed via marg::to_fixed); default: "
       "AgofSettings.product_default_fixed() (the default without the float-only online hard-iron estimate)",
       agof_table(), "AgofSettings",
@@ -680,11 +602,11 @@ PYBIND11_MODULE(marg, m) {
         add(marg::unsupported::kOutOfRange, "a value outside the fixed-point formats (e.g. max_dt_s > 1)");
         throw py::value_error("AgofFixed: not supported by the fixed-point core: " + why);
       });
-  bind_filter<GdaCore, marg::GdaSettings>(m, "Gda", "GDA, Madgwick's MARG filter (marg::Gda)", gda_table(),
+  bind_filter<marg_py::GdaCore, marg::GdaSettings>(m, "Gda", "GDA, Madgwick's MARG filter (marg::Gda)", gda_table(),
                                           "GdaSettings", &marg::GdaSettings::paper, any);
-  bind_filter<KfCore, marg::KfSettings>(m, "Kf", "KF, multiplicative EKF (marg::Kf)", kf_table(), "KfSettings",
+  bind_filter<marg_py::KfCore, marg::KfSettings>(m, "Kf", "KF, multiplicative EKF (marg::Kf)", kf_table(), "KfSettings",
                                         &marg::KfSettings::typical_mems, any);
-  bind_filter<FqaCore, marg::FqaSettings>(m, "Fqa", "FQA, factored quaternion algorithm (marg::Fqa)", fqa_table(),
+  bind_filter<marg_py::FqaCore, marg::FqaSettings>(m, "Fqa", "FQA, factored quaternion algorithm (marg::Fqa)", fqa_table(),
                                           "FqaSettings", &marg::FqaSettings::paper, any);
 
   m.def("read_recording", &read_recording, py::arg("path"),

@@ -3,6 +3,7 @@
 // file name and line number; it never throws.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -105,11 +106,30 @@ struct Recording {
 /// (BROAD holds the last magnetometer value between its slower updates).
 class SampleConverter {
  public:
-  [[nodiscard]] marg::MargSample convert(const RecordingRow& row);
+  [[nodiscard]] marg::MargSample convert(const RecordingRow& row) {
+    return convert(row.t_s, row.gyr.data(), row.acc.data(), row.mag.data(), row.mag_new);
+  }
+  /// The same from the channels as plain values (s; 3 × rad/s, m/s², µT; mag_new as in a row),
+  /// for callers holding arrays (the Python module): no row is built.
+  [[nodiscard]] marg::MargSample convert(double t_s, const double* gyr, const double* acc, const double* mag,
+                                         int mag_new) {
+    marg::MargSample s;
+    s.t_us = static_cast<std::int64_t>(std::llround(t_s * 1e6));
+    for (int k = 0; k < 3; ++k) {
+      s.gyr[k] = static_cast<float>(gyr[k]);
+      s.acc[k] = static_cast<float>(acc[k]);
+      s.mag[k] = static_cast<float>(mag[k]);
+    }
+    const bool changed = !have_prev_ || mag[0] != prev_mag_[0] || mag[1] != prev_mag_[1] || mag[2] != prev_mag_[2];
+    s.mag_fresh = mag_new >= 0 ? mag_new == 1 : changed;
+    for (int k = 0; k < 3; ++k) prev_mag_[k] = mag[k];
+    have_prev_ = true;
+    return s;
+  }
 
  private:
   bool have_prev_ = false;
-  Vec3d prev_mag_ = Vec3d::Zero();
+  double prev_mag_[3] = {0.0, 0.0, 0.0};
 };
 
 /// Writer for the same format (used by the scenario generator and tests). Gzip when the
