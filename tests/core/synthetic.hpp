@@ -75,6 +75,19 @@ inline SynthRecord synthesise(const SynthConfig& c) {
   return r;
 }
 
+/// Slow, smooth motion on every axis from a tilted start (the truth is never at a singular
+/// point), with small sensor noise: the robustness tests' common trajectory.
+inline SynthConfig slow_motion(double duration_s) {
+  SynthConfig c;
+  c.duration_s = duration_s;
+  c.q0 = marg::quat_from_axis_angle<double>(V3(0.3, -0.5, 0.8).normalized(), 0.7);
+  c.omega = [](double t) { return V3(0.2 * std::sin(0.5 * t), 0.15 * std::cos(0.3 * t), 0.1 * std::sin(0.2 * t)); };
+  c.gyro_noise = 0.002;
+  c.acc_noise = 0.02;
+  c.mag_noise = 0.3;
+  return c;
+}
+
 inline double angle_deg(const marg::Quat& est, const Q4& truth) {
   return marg::quat_angle<double>(est.cast<double>(), truth) * 180.0 / marg::kPi<double>;
 }

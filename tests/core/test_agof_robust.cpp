@@ -13,22 +13,11 @@ namespace {
 using marg::UpdateStatus;
 using marg_test::angle_deg;
 using marg_test::Q4;
+using marg_test::slow_motion;
 using marg_test::SynthConfig;
 using marg_test::V3;
 
 constexpr double kDeg = marg::kPi<double> / 180.0;
-
-// Slow, smooth motion (so every axis moves and the truth is never at a singular point).
-SynthConfig slow_motion(double duration_s) {
-  SynthConfig c;
-  c.duration_s = duration_s;
-  c.q0 = marg::quat_from_axis_angle<double>(V3(0.3, -0.5, 0.8).normalized(), 0.7);
-  c.omega = [](double t) { return V3(0.2 * std::sin(0.5 * t), 0.15 * std::cos(0.3 * t), 0.1 * std::sin(0.2 * t)); };
-  c.gyro_noise = 0.002;
-  c.acc_noise = 0.02;
-  c.mag_noise = 0.3;
-  return c;
-}
 
 double inclination_deg(const marg::Quat& est, const Q4& truth) {
   const V3 ue = marg::rotate_to_sensor<double>(est.cast<double>(), V3(0, 0, 1));
@@ -271,7 +260,7 @@ TEST(AgofFieldReference, SteelDeskThenAway) {
     auto s = marg::AgofSettings::product_default();
     s.field_consistent_s = consistent;
     marg::Agof f(s);
-    marg::Vec3 home;
+    marg::Vec3 home = marg::Vec3::Zero();
     double worst = 0;
     for (std::size_t k = 0; k < rec.samples.size(); ++k) {
       (void)f.update(rec.samples[k]);

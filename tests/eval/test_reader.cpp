@@ -8,6 +8,7 @@
 
 #include "marg_eval/evaluate.hpp"
 #include "marg_host/recording.hpp"
+#include "marg_host/text.hpp"
 #include "util.hpp"
 
 namespace {
@@ -233,6 +234,16 @@ TEST(EvalReader, FolderListsRecordingsSortedAndLeavesOthersOut) {
   EXPECT_EQ(files.size(), 1u);
   EXPECT_FALSE(marg_eval::expand_inputs({d.file("missing.csv")}, files, notes, error));
   EXPECT_NE(error.find("no such file"), std::string::npos) << error;
+}
+
+// The field splitter of the .sto and joint-angle readers: empty fields kept, '\r' dropped.
+TEST(SplitFields, KeepsEmptyFieldsAndDropsCarriageReturns) {
+  using V = std::vector<std::string>;
+  EXPECT_EQ(marg_host::split_fields("", ','), V{""});
+  EXPECT_EQ(marg_host::split_fields("a,,b", ','), (V{"a", "", "b"}));
+  EXPECT_EQ(marg_host::split_fields("a,b,", ','), (V{"a", "b", ""}));
+  EXPECT_EQ(marg_host::split_fields("t\tx,y\r", '\t'), (V{"t", "x,y"}));
+  EXPECT_EQ(marg_host::split_fields("1\r\n2", ','), V{"1\n2"});
 }
 
 }  // namespace

@@ -18,20 +18,10 @@ using marg::UpdateStatus;
 using marg_fixed_test::angle_deg;
 using marg_fixed_test::kTimerTie;
 using marg_fixed_test::Pair;
+using marg_test::slow_motion;
 using marg_test::SynthConfig;
 using marg_test::V3;
 constexpr double kDeg = marg::kPi<double> / 180.0;
-
-SynthConfig slow_motion(double duration_s) {
-  SynthConfig c;
-  c.duration_s = duration_s;
-  c.q0 = marg::quat_from_axis_angle<double>(V3(0.3, -0.5, 0.8).normalized(), 0.7);
-  c.omega = [](double t) { return V3(0.2 * std::sin(0.5 * t), 0.15 * std::cos(0.3 * t), 0.1 * std::sin(0.2 * t)); };
-  c.gyro_noise = 0.002;
-  c.acc_noise = 0.02;
-  c.mag_noise = 0.3;
-  return c;
-}
 
 TEST(AgofFixedRobust, ProductDefaultConvertsWithTheNewOptions) {
   const auto d = marg::to_fixed(marg::AgofSettings::product_default_fixed());

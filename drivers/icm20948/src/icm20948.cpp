@@ -154,13 +154,7 @@ hal::Status Icm20948::fifo_reset() {
 }
 
 hal::Status Icm20948::read_fifo(FifoBatch& out) {
-  out.n = 0;
-  out.has_chip_time = false;
-  out.overflow = false;
-  out.more = false;
-  out.first_after_init = fifo_fresh_;
-  out.discarded = 0;
-  out.pending = 0;
+  out.begin(false, fifo_fresh_);
   if (!config_.fifo) return hal::Status::Unsupported;
   std::uint8_t ov = 0, cnt[2] = {};
   hal::Status s = rd(c::reg::INT_STATUS_2, hal::Bytes(&ov, 1));
@@ -194,19 +188,12 @@ hal::Status Icm20948::read_fifo(FifoBatch& out) {
     }
     for (std::size_t j = 0; j < k; ++j) {
       const std::uint8_t* b = buf + j * c::fifo::kSampleBytes;
-      FifoSample& fs = out.s[out.n++];
-      ImuReading& r = fs.r;
+      std::int16_t raw[6];
       for (int i = 0; i < 3; ++i) {
-        r.raw[3 + i] = be16(b + 2 * i);
-        r.raw[i] = be16(b + 6 + 2 * i);
+        raw[3 + i] = be16(b + 2 * i);
+        raw[i] = be16(b + 6 + 2 * i);
       }
-      r.gyr_rad_s = {gs * r.raw[0], gs * r.raw[1], gs * r.raw[2]};
-      r.acc_m_s2 = {as * r.raw[3], as * r.raw[4], as * r.raw[5]};
-      r.gyro_saturated = at_full_scale(r.raw, 3);
-      r.acc_saturated = at_full_scale(r.raw + 3, 3);
-      fs.chip_time_us = 0;
-      fs.stuck = stuck_.update(r.raw, config_.stuck_limit);
-      if (fs.stuck) ++counters_.stuck;
+      push_fifo_sample(out, raw, gs, as, 0, stuck_, config_.stuck_limit, counters_);
     }
   }
   out.more = whole > take;
@@ -243,10 +230,7 @@ hal::Status Icm20948::read(ImuReading& out) {
   }
   const float gs = kDegToRad / c::gyro_lsb_per_dps(config_.gyro_fs);
   const float as = kStandardGravity / c::acc_lsb_per_g(config_.acc_fs);
-  out.gyr_rad_s = {gs * out.raw[0], gs * out.raw[1], gs * out.raw[2]};
-  out.acc_m_s2 = {as * out.raw[3], as * out.raw[4], as * out.raw[5]};
-  out.gyro_saturated = at_full_scale(out.raw, 3);
-  out.acc_saturated = at_full_scale(out.raw + 3, 3);
+  scale_imu(out, gs, as);
   if (stuck_.update(out.raw, config_.stuck_limit)) {
     ++counters_.stuck;
     return hal::Status::StuckData;

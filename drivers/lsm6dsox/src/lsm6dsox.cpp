@@ -142,23 +142,14 @@ void Lsm6dsox::fifo_emit(FifoBatch& out) {
     slot_ = Slot{};
     return;
   }
-  FifoSample& fs = out.s[out.n++];
-  ImuReading& r = fs.r;
-  for (int i = 0; i < 6; ++i) r.raw[i] = slot_.raw[i];
   const float gs = l::gyro_mdps_per_lsb(config_.gyro_fs) * 1e-3f * kDegToRad;
   const float as = l::acc_mg_per_lsb(config_.acc_fs) * 1e-3f * kStandardGravity;
-  r.gyr_rad_s = {gs * r.raw[0], gs * r.raw[1], gs * r.raw[2]};
-  r.acc_m_s2 = {as * r.raw[3], as * r.raw[4], as * r.raw[5]};
-  r.gyro_saturated = at_full_scale(r.raw, 3);
-  r.acc_saturated = at_full_scale(r.raw + 3, 3);
   // The 32-bit counter unwrapped (it wraps after 2^32 × 25 µs ≈ 29.8 h).
   if (!have_ticks_) ticks_ext_ = slot_.ticks;
   else ticks_ext_ += static_cast<std::uint32_t>(slot_.ticks - last_ticks_);
   have_ticks_ = true;
   last_ticks_ = slot_.ticks;
-  fs.chip_time_us = ticks_ext_ * 25;
-  fs.stuck = stuck_.update(r.raw, config_.stuck_limit);
-  if (fs.stuck) ++counters_.stuck;
+  push_fifo_sample(out, slot_.raw, gs, as, ticks_ext_ * 25, stuck_, config_.stuck_limit, counters_);
   slot_ = Slot{};
 }
 
@@ -190,13 +181,7 @@ void Lsm6dsox::fifo_word(const std::uint8_t* w, FifoBatch& out) {
 }
 
 hal::Status Lsm6dsox::read_fifo(FifoBatch& out) {
-  out.n = 0;
-  out.has_chip_time = true;
-  out.overflow = false;
-  out.more = false;
-  out.first_after_init = fifo_fresh_;
-  out.discarded = 0;
-  out.pending = 0;
+  out.begin(true, fifo_fresh_);
   if (!config_.fifo) return hal::Status::Unsupported;
   std::uint8_t st[2] = {};
   hal::Status s = rd(l::r(l::Reg::FIFO_STATUS1), hal::Bytes(st, 2));
@@ -269,10 +254,7 @@ hal::Status Lsm6dsox::read(ImuReading& out) {
   }
   const float gs = l::gyro_mdps_per_lsb(config_.gyro_fs) * 1e-3f * kDegToRad;
   const float as = l::acc_mg_per_lsb(config_.acc_fs) * 1e-3f * kStandardGravity;
-  out.gyr_rad_s = {gs * out.raw[0], gs * out.raw[1], gs * out.raw[2]};
-  out.acc_m_s2 = {as * out.raw[3], as * out.raw[4], as * out.raw[5]};
-  out.gyro_saturated = at_full_scale(out.raw, 3);
-  out.acc_saturated = at_full_scale(out.raw + 3, 3);
+  scale_imu(out, gs, as);
   if (stuck_.update(out.raw, config_.stuck_limit)) {
     ++counters_.stuck;
     return hal::Status::StuckData;

@@ -8,23 +8,10 @@
 #include <fstream>
 #include <sstream>
 
+#include "marg_host/text.hpp"
+
 namespace marg_body {
 namespace {
-
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : s) {
-    if (c == sep) {
-      out.push_back(cur);
-      cur.clear();
-    } else if (c != '\r') {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
-  return out;
-}
 
 bool parse_double(const std::string& s, double& v) {
   if (s.empty()) return false;
@@ -128,7 +115,7 @@ bool read_sto(const std::string& path, StoTable& t, std::string& error) {
     return fail("no column line after endheader");
   }
   ++line_no;
-  std::vector<std::string> cols = split(line, '\t');
+  std::vector<std::string> cols = marg_host::split_fields(line, '\t');
   if (cols.empty() || cols[0] != "time") return fail("the first column is not 'time'");
   t.labels.assign(cols.begin() + 1, cols.end());
   if (t.labels.empty()) return fail("no orientation columns");
@@ -136,7 +123,7 @@ bool read_sto(const std::string& path, StoTable& t, std::string& error) {
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
-    const std::vector<std::string> cells = split(line, '\t');
+    const std::vector<std::string> cells = marg_host::split_fields(line, '\t');
     if (cells.size() != t.labels.size() + 1)
       return fail(std::to_string(cells.size()) + " cells, expected " + std::to_string(t.labels.size() + 1));
     double time = 0.0;
@@ -144,7 +131,7 @@ bool read_sto(const std::string& path, StoTable& t, std::string& error) {
     if (!t.time_s.empty() && !(time > t.time_s.back())) return fail("time does not increase");
     std::vector<marg::QuatT<double>> row;
     for (std::size_t c = 1; c < cells.size(); ++c) {
-      const std::vector<std::string> parts = split(cells[c], ',');
+      const std::vector<std::string> parts = marg_host::split_fields(cells[c], ',');
       marg::QuatT<double> q;
       if (parts.size() != 4) return fail("cell '" + cells[c] + "' is not w,x,y,z");
       for (int k = 0; k < 4; ++k)

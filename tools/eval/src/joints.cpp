@@ -8,23 +8,10 @@
 #include <fstream>
 #include <limits>
 
+#include "marg_host/text.hpp"
+
 namespace marg_eval {
 namespace {
-
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : s) {
-    if (c == ',') {
-      out.push_back(cur);
-      cur.clear();
-    } else if (c != '\r') {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
-  return out;
-}
 
 /// a in (-180, 180]; non-finite stays non-finite (no loop: an inf cell once hung here).
 double wrap180(double a) {
@@ -50,7 +37,7 @@ bool read_joint_table(const std::string& path, JointTable& out, std::string& err
     return false;
   }
   ++n;
-  const std::vector<std::string> head = split(line);
+  const std::vector<std::string> head = marg_host::split_fields(line, ',');
   if (head.size() < 2 || head[0] != "t") {
     error = path + ":1: the header must be t,<joint>_<angle>,...";
     return false;
@@ -59,7 +46,7 @@ bool read_joint_table(const std::string& path, JointTable& out, std::string& err
   while (std::getline(f, line)) {
     ++n;
     if (line.empty()) continue;
-    const std::vector<std::string> cells = split(line);
+    const std::vector<std::string> cells = marg_host::split_fields(line, ',');
     if (cells.size() != head.size()) {
       error = path + ":" + std::to_string(n) + ": " + std::to_string(cells.size()) + " cells, expected " + std::to_string(head.size());
       return false;

@@ -56,6 +56,17 @@ struct FifoBatch {
   bool first_after_init = false;  ///< the first batch since init(): no continuity with earlier ones
   std::uint32_t discarded = 0;    ///< partial samples (words or bytes cut by an overflow) thrown away
   std::uint32_t pending = 0;      ///< whole samples the chip held at this call's level read
+
+  /// Empties the batch at the start of a read_fifo() call.
+  void begin(bool chip_time, bool first) {
+    n = 0;
+    has_chip_time = chip_time;
+    overflow = false;
+    more = false;
+    first_after_init = first;
+    discarded = 0;
+    pending = 0;
+  }
 };
 
 struct MagReading {
@@ -138,6 +149,16 @@ constexpr float kUtPerGauss = 100.0f;
   return false;
 }
 
+/// The last step of every IMU read, one sample or FIFO: r.raw (gx gy gz ax ay az, counts)
+/// scaled to SI (gyro_scale rad/s and acc_scale m/s² per LSB) and the saturation flags set
+/// from the counts.
+inline void scale_imu(ImuReading& r, float gyro_scale, float acc_scale) {
+  r.gyr_rad_s = {gyro_scale * r.raw[0], gyro_scale * r.raw[1], gyro_scale * r.raw[2]};
+  r.acc_m_s2 = {acc_scale * r.raw[3], acc_scale * r.raw[4], acc_scale * r.raw[5]};
+  r.gyro_saturated = at_full_scale(r.raw, 3);
+  r.acc_saturated = at_full_scale(r.raw + 3, 3);
+}
+
 /// Consecutive identical raw frames; a live MEMS sensor's noise never repeats for long.
 template <std::size_t N>
 class StuckDetector {
@@ -158,5 +179,19 @@ class StuckDetector {
   std::uint32_t repeats_ = 0;
   bool have_ = false;
 };
+
+/// Appends one decoded FIFO sample (raw counts gx gy gz ax ay az) to a batch that has room
+/// (b.n < FifoBatch::kMax, which read_fifo's burst sizing ensures): scaled, saturation flagged,
+/// the chip time set, and the stuck detector run (a stuck sample counted in `counters`).
+inline void push_fifo_sample(FifoBatch& b, const std::int16_t (&raw)[6], float gyro_scale, float acc_scale,
+                             std::int64_t chip_time_us, StuckDetector<6>& stuck, std::uint32_t stuck_limit,
+                             DriverCounters& counters) {
+  FifoSample& fs = b.s[b.n++];
+  for (std::size_t i = 0; i < 6; ++i) fs.r.raw[i] = raw[i];
+  scale_imu(fs.r, gyro_scale, acc_scale);
+  fs.chip_time_us = chip_time_us;
+  fs.stuck = stuck.update(fs.r.raw, stuck_limit);
+  if (fs.stuck) ++counters.stuck;
+}
 
 }  // namespace drivers
