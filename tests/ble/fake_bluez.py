@@ -22,7 +22,8 @@ to --log, one line each:
   COMMAND req=N text=T     (a whole, good command frame among the writes, docs/protocol.md
                            section 11; with --reply it is answered "ok" by a reply frame,
                            notified at the next frame boundary of the replayed stream, or at
-                           once when the stream is over)
+                           once when the stream is over; --answer gives a command another
+                           reason code and text, as a node's answer would carry)
 """
 
 import argparse
@@ -314,7 +315,13 @@ class Bluez:
             text = frame[4:-2].decode("ascii", "replace")
             self.log("COMMAND req=%d text=%s" % (req, text))
             if self.args.reply:
-                body = bytes([0x11, 1, frame[2], frame[3], 0]) + text.encode()
+                reason, answer = 0, text
+                for a in self.args.answer:  # --answer CMD=REASON:TEXT: a node-shaped answer
+                    cmd, _, rest = a.partition("=")
+                    if cmd == text:
+                        code, _, answer = rest.partition(":")
+                        reason = int(code)
+                body = bytes([0x11, 1, frame[2], frame[3], reason]) + answer.encode()
                 crc = crc16_ccitt_false(body)
                 self.replies.append(cobs_encode(body + bytes([crc >> 8, crc & 0xFF])) + b"\x00")
             if self.held is not None:  # --wait-command: the stream starts now, after the reply
@@ -394,6 +401,9 @@ def main():
     ap.add_argument("--drop-at", type=int, default=0)
     ap.add_argument("--skip", type=int, default=0)
     ap.add_argument("--reply", action="store_true", help="answer command frames with an ok reply")
+    ap.add_argument("--answer", action="append", default=[], metavar="CMD=REASON:TEXT",
+                    help="with --reply: answer the command CMD with reason code REASON and TEXT "
+                         "(instead of ok and the command's own text)")
     ap.add_argument("--wait-command", action="store_true", help="start the stream only after a command frame")
     ap.add_argument("--log")
     ap.add_argument("--ready", help="file written once org.bluez is owned")

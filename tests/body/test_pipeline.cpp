@@ -255,6 +255,40 @@ TEST_F(BodyPipeline, NodeDroppingOutAndNodeThatNeverSends) {
 }
 
 
+TEST_F(BodyPipeline, RowsBeforeTheFilterInitialisesAreCounted) {
+  // Node 1 (thorax) with no accelerometer (zeros) in its first 50 rows: the filter cannot
+  // initialise on them, so they give no orientation, and the report counts them.
+  const std::string d = dir_of("ulr_noinit");
+  for (int id = 1; id <= 4; ++id) {
+    const std::string f = "/node" + std::to_string(id);
+    std::ifstream in(dir + f + ".csv");
+    std::ofstream out(d + f + ".csv");
+    std::string line;
+    int rows = 0;
+    while (std::getline(in, line)) {
+      if (id == 1 && !line.empty() && line[0] != '#' && line[0] != 't' && rows++ < 50) {
+        std::stringstream ss(line);
+        std::string cell, edited;
+        for (int c = 0; std::getline(ss, cell, ','); ++c) edited += (c ? "," : "") + (c >= 4 && c <= 6 ? "0" : cell);
+        line = edited;
+      }
+      out << line << "\n";
+    }
+    std::filesystem::copy_file(dir + f + ".sync.csv", d + f + ".sync.csv", std::filesystem::copy_options::overwrite_existing);
+  }
+  PreparedCapture base, cut;
+  std::string err;
+  ASSERT_TRUE(prepare_capture(config(), files(dir), PipelineOptions{}, base, err)) << err;
+  ASSERT_TRUE(prepare_capture(config(), files(d), PipelineOptions{}, cut, err)) << err;
+  for (std::size_t s = 0; s < 4; ++s) {
+    // Every row is accounted for: before initialisation, or an orientation.
+    EXPECT_EQ(cut.nodes[s].samples, cut.nodes[s].before_init + cut.series[s].q.size()) << s;
+    EXPECT_EQ(base.nodes[s].samples, base.nodes[s].before_init + base.series[s].q.size()) << s;
+  }
+  EXPECT_EQ(cut.nodes[0].before_init, base.nodes[0].before_init + 50);
+  for (std::size_t s = 1; s < 4; ++s) EXPECT_EQ(cut.nodes[s].before_init, base.nodes[s].before_init) << s;
+}
+
 TEST(BodyEvalJoints, ScoresAcrossTheWrapAndCountsWhatItSkips) {
   marg_eval::JointTable truth, est;
   truth.columns = {"a_x"};

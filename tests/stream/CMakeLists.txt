@@ -16,7 +16,8 @@ set(_stream_e2e_env
   RELAY=$<TARGET_FILE:stream-relay> CSV_COMPARE=$<TARGET_FILE:stream-csv-compare>
   MARG_SCENARIO=$<TARGET_FILE:marg-scenario> MARG_BODY=$<TARGET_FILE:marg-body>
   RECORDING=${CMAKE_SOURCE_DIR}/tests/data/broad_01_first70s.csv.gz)
-foreach(t pty_binary pty_text pty_corrupt tcp_two_nodes browser browser_cal serial_target node_clock tcp_clock)
+foreach(t pty_binary pty_text pty_corrupt tcp_two_nodes browser browser_cal serial_target node_clock tcp_clock
+          cal_refusal)
   add_test(NAME stream_e2e_${t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e_${t}.sh)
   set_tests_properties(stream_e2e_${t} PROPERTIES LABELS e2e TIMEOUT 120
     ENVIRONMENT "${_stream_e2e_env}")
@@ -29,7 +30,7 @@ if(MARG_SANITIZE OR CMAKE_BUILD_TYPE STREQUAL "Debug")
   set_tests_properties(stream_e2e_tcp_clock PROPERTIES ENVIRONMENT "${_stream_e2e_env};MARG_E2E_SLOW=1")
 endif()
 # The live page's calibration panel (issue 12) is also a calibration test.
-set_tests_properties(stream_e2e_browser_cal PROPERTIES LABELS "e2e;calib")
+set_tests_properties(stream_e2e_browser_cal stream_e2e_cal_refusal PROPERTIES LABELS "e2e;calib")
 # One headless Chromium at a time: the two browser tests pace node-sim against wall time, and
 # two Chromium start-ups at once on 2 cores eat their margins.
 set_tests_properties(stream_e2e_browser stream_e2e_browser_cal PROPERTIES RESOURCE_LOCK chromium)

@@ -74,3 +74,11 @@ get() {  # get PATH: the body of a GET on the live view's server at $HTTP (host:
   sed '1,/^\r$/d' <&3
   exec 3<&-
 }
+post() {  # post PATH: the body of a POST on the live view's server; its status code in $T/post.code
+  exec 3<>"/dev/tcp/${HTTP%:*}/${HTTP#*:}"
+  printf 'POST %s HTTP/1.0\r\nHost: x\r\nContent-Length: 0\r\n\r\n' "$1" >&3
+  cat <&3 >"$T/post.resp"
+  exec 3<&-
+  sed -n '1s|^HTTP/1\.[01] \([0-9]*\).*|\1|p' "$T/post.resp" >"$T/post.code"
+  sed '1,/^\r$/d' "$T/post.resp"
+}

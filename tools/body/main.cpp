@@ -97,9 +97,9 @@ int main(int argc, char** argv) {
     double gap_s = 0.0;
     for (const Gap& g : n.gaps) gap_s += g.to_s - g.from_s;
     std::printf("node %d %-12s samples=%zu clock: drift=%+.2f ppm pairs=%zu latency above floor median=%.2f ms p95=%.2f ms"
-                " | gaps=%zu (%.2f s), filter restarts=%zu | pose: gyro dev %.2f dps, spread %.2f deg, mount %.1f deg\n",
+                " | gaps=%zu (%.2f s), filter restarts=%zu, rows before init=%zu | pose: gyro dev %.2f dps, spread %.2f deg, mount %.1f deg\n",
                 n.node, n.segment.c_str(), n.samples, n.fit.drift_ppm(), n.fit.pairs, n.fit.median_excess_ms,
-                n.fit.p95_excess_ms, n.gaps.size(), gap_s, n.restarts, n.still_gyro_dps, n.still_deg, n.mount_deg);
+                n.fit.p95_excess_ms, n.gaps.size(), gap_s, n.restarts, n.before_init, n.still_gyro_dps, n.still_deg, n.mount_deg);
     for (std::size_t g = 0; g < n.gaps.size() && g < 5; ++g)
       std::printf("  gap %.3f … %.3f s\n", n.gaps[g].from_s, n.gaps[g].to_s);
   }

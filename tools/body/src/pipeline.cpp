@@ -181,6 +181,8 @@ bool prepare_capture(const BodyConfig& cfg, const std::vector<std::string>& file
       if (run->initialised()) {
         d.t_host.push_back(th);
         d.q.push_back(run->orientation().cast<double>());
+      } else {
+        ++rep.before_init;
       }
     }
     out.compute_s += std::chrono::duration<double>(Clock::now() - c0).count();

@@ -384,7 +384,10 @@ int main(int argc, char** argv) {
       const std::vector<std::uint8_t> frame = marg_recv::command_frame(c);
       std::string why = "no link for node " + std::to_string(node);
       bool sent = false;
-      if (nv != rx.nodes().end()) {
+      // A text-format stream is checked first: its link must not carry a frame at all.
+      if (format != marg_recv::Format::Binary) {
+        why = "commands need the binary format";
+      } else if (nv != rx.nodes().end()) {
         why = "the link " + nv->second.link + " is closed";
         for (Input& in : inputs)
           if (in.name == nv->second.link && in.fd >= 0) sent = write_downlink(in.fd, frame, why);
@@ -394,7 +397,6 @@ int main(int argc, char** argv) {
             sent = true;
           }
       }
-      if (format != marg_recv::Format::Binary) sent = false, why = "commands need the binary format";
       std::fprintf(stderr, "marg-recv: node %d: command %u '%s'%s%s\n", node, static_cast<unsigned>(c.req),
                    c.text.c_str(), sent ? " sent" : ": not sent: ", sent ? "" : why.c_str());
       if (!sent) {

@@ -41,6 +41,9 @@ struct NodeReport {
   ClockFit fit;  ///< identity fit in ClockMode::Trust
   std::vector<Gap> gaps;
   std::size_t restarts = 0;  ///< filter restarts after a recording gap longer than max_gap_s
+  /// Rows fed while the filter had no orientation yet (before it initialised, at the start and
+  /// after each restart): they give no output. samples = these + the rows with an orientation.
+  std::size_t before_init = 0;
   double still_gyro_dps = 0.0;  ///< calibration: largest gyro deviation
   double still_deg = 0.0;       ///< calibration: largest orientation spread
   double mount_deg = 0.0;       ///< calibration: angle of the sensor-to-segment rotation
