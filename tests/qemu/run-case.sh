@@ -121,6 +121,7 @@ case $1 in
     cat "$b.bench.txt" >&2
     grep -Eq '^calibration,.*,expected=2000000,measured=(1999960|2000000|2000040)$' "$b.bench.txt"
     grep -Eq '^bench,.*,agof-float,200,[1-9][0-9]*$' "$b.bench.txt"
+    grep -Eq '^bench,.*,agof-float-no-mag-offset,200,[1-9][0-9]*$' "$b.bench.txt"
     grep -Eq '^bench,.*,agof-fixed,200,[1-9][0-9]*$' "$b.bench.txt"
     grep -Eq '^bench,.*,gda-xio,200,[1-9][0-9]*$' "$b.bench.txt"
     ;;

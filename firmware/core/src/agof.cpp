@@ -22,6 +22,13 @@ float dip_angle(const Vec3& acc_unit, const Vec3& mag_unit) {
 
 float clampf(float v, float lim) { return v > lim ? lim : (v < -lim ? -lim : v); }
 
+/// Agof::predict(q, (0, 0, 1)) without the terms that multiply the zero components (the same
+/// products and sums in the same order, so the same bits).
+Vec3 predict_up(const Quat& q) {
+  const float w = q[0], x = q[1], y = q[2], z = q[3];
+  return Vec3(2.0f * (x * z - w * y), 2.0f * (w * x + y * z), 2.0f * (0.5f - x * x - y * y));
+}
+
 }  // namespace
 
 AgofSettings AgofSettings::paper() {
@@ -325,8 +332,9 @@ UpdateStatus Agof::update(const MargSample& s) {
       const Vec3 n = v - r * (p - th.cross(p));
       if (n.allFinite()) v = n;  // an absurd (overflowing) rate does not poison the state
     };
-    advance(acc_lp_);
-    advance(mag_lp_);
+    // A state is advanced only when its filter is on (the other one is never read).
+    if (settings_.acc_lp_tau_s > 0.0f) advance(acc_lp_);
+    if (settings_.mag_lp_tau_s > 0.0f) advance(mag_lp_);
     if (settings_.acc_lp_tau_s > 0.0f && acc_ok) {
       const float tau = startup ? kStartupLpTau : settings_.acc_lp_tau_s;
       acc_lp_ += (dt / (tau + dt)) * (s.acc - acc_lp_);
@@ -341,7 +349,7 @@ UpdateStatus Agof::update(const MargSample& s) {
 
   // 2. Adaptive measurement vectors.
   const Vec3 g_ref(0.0f, 0.0f, 1.0f);
-  const Vec3 h_g = predict(q_, g_ref);
+  const Vec3 h_g = predict_up(q_);
   Vec3 A = h_g;  // rejected: predicted gravity, its rows carry no error
   if (acc_ok) {
     const float an = s.acc.norm();
@@ -379,7 +387,16 @@ UpdateStatus Agof::update(const MargSample& s) {
       learn_field(mag_in, acc_in.normalized());
       b = b_ref_;
     }
-    const Vec3 e = rotate_to_earth<float>(q_, m_unit);  // unit field in the earth frame
+    // The unit field in the earth frame, computed when a branch below needs it.
+    Vec3 e_cache;
+    bool have_e = false;
+    const auto earth_field = [&]() -> const Vec3& {
+      if (!have_e) {
+        e_cache = rotate_to_earth<float>(q_, m_unit);
+        have_e = true;
+      }
+      return e_cache;
+    };
     diag_.mag_norm_error = mn - m0_norm_;
     bool disturbed = settings_.mag_gate_uT > 0.0f &&
                      std::fabs(diag_.mag_norm_error) > settings_.mag_gate_uT;
@@ -416,6 +433,7 @@ UpdateStatus Agof::update(const MargSample& s) {
       // again from the corrected field, north on its horizontal part (the field without the
       // offset is the earth's, so its horizontal part is magnetic north; the heading the
       // uncorrected field left converges to it at the correction rate).
+      const Vec3& e = earth_field();
       b_ref_ = home_b_ = b = Vec3(std::sqrt(e[0] * e[0] + e[1] * e[1]), 0.0f, e[2]).normalized();
       m0_norm_ = home_norm_ = mn;
       ref_home_ = true;
@@ -427,6 +445,7 @@ UpdateStatus Agof::update(const MargSample& s) {
     if (startup) disturbed = false;
     if (disturbed) {
       diag_.flags |= flag::kMagDisturbed;
+      const Vec3& e = earth_field();
       const float tol = settings_.field_dip_tol_rad;
       // Candidate for a new reference: a field that stays self-consistent (norm and dip).
       if (std::fabs(mn - cand_norm_) <= 0.5f * settings_.mag_gate_uT && std::fabs(e[2] - cand_v_) <= tol) {
@@ -484,8 +503,9 @@ UpdateStatus Agof::update(const MargSample& s) {
     diag_.flags |= flag::kMagRejected;
     mag_reject_us_ += dt_us;
     b = have_field_ ? rotate_to_earth<float>(q_, m_prev_) : Vec3(1.0f, 0.0f, 0.0f);
-    M = predict(q_, b);
   }
+  const Vec3 h_b = predict(q_, b);  // predicted field (q_ is not changed before step 5)
+  if (!mag_used) M = h_b;
   if (!have_field_ || (imu_after_us_ > 0 && mag_reject_us_ >= imu_after_us_) || !settings_.use_mag) {
     diag_.flags |= flag::kImuOnly;
     ++counters_.imu_only;
@@ -506,8 +526,7 @@ UpdateStatus Agof::update(const MargSample& s) {
     const float incl_cos = acc_in_use ? h_g.dot(A) : 1.0f;
     float head_cos = 1.0f;
     if (field_in_use && acc_in_use) {
-      const Vec3 hb = predict(q_, b);
-      const Vec3 mp = M - M.dot(A) * A, hp = hb - hb.dot(A) * A;
+      const Vec3 mp = M - M.dot(A) * A, hp = h_b - h_b.dot(A) * A;
       const float p2 = mp.squaredNorm() * hp.squaredNorm();
       if (p2 > 1e-4f) head_cos = mp.dot(hp) / std::sqrt(p2);
     }
@@ -530,7 +549,6 @@ UpdateStatus Agof::update(const MargSample& s) {
 
   // 3–4. Residual and one Gauss–Newton direction Δq = (JᵀJ + q qᵀ)⁻¹ Jᵀ ε, solved in the
   //      basis [q, q⊗e_x, q⊗e_y, q⊗e_z] (gn_direction()): Δq = q ⊗ z.
-  const Vec3 h_b = predict(q_, b);
   Quat z;
   Quat x = Quat::Zero();  // q̇_ε = q ⊗ x
   if (gn_direction(h_g, h_g - A, g_ref, h_b, h_b - M, b, settings_.mag_weight, z)) {
@@ -588,7 +606,7 @@ UpdateStatus Agof::update(const MargSample& s) {
     const float kb = dt / (settings_.rest_bias_tau_s + dt);
     for (int i = 0; i < 3; ++i)
       bias_[i] = clampf(bias_[i] + kb * (rest_gyr_lp_[i] - bias_[i]), settings_.max_bias_rad_s);
-  } else {
+  } else if (settings_.zeta != 0.0f) {  // ζ = 0 would add ±0 to a bias already within its limit
     // ω_e = vec(2 q* ⊗ q ⊗ x) = 2 vec(x)
     for (int i = 0; i < 3; ++i)
       bias_[i] = clampf(bias_[i] + settings_.zeta * 2.0f * x[i + 1] * dt, settings_.max_bias_rad_s);

@@ -6,6 +6,11 @@
 
 namespace marg {
 
+float MagOffset::cos_sq_half(float angle_rad) {
+  const float c = std::cos(0.5f * angle_rad);
+  return c * c;
+}
+
 void MagOffset::reset() {
   q_rel_ = quat_identity<float>();
   m_then_ = Vec3::Zero();
@@ -58,8 +63,7 @@ void MagOffset::update(const Vec3& w, float dt, const Vec3& mag, bool mag_usable
     return;
   }
   // Angle ≥ min: cos²(θ/2) = w²/|q|² ≤ cos²(min/2).
-  const float c = std::cos(0.5f * s_.min_angle_rad);
-  const bool turned = q_rel_[0] * q_rel_[0] <= c * c * qq;
+  const bool turned = q_rel_[0] * q_rel_[0] <= cos2_half_min_ * qq;
   if (usable && turned) {
     add_pair(mag);
     restart(mag, true);

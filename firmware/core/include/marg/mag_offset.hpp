@@ -56,7 +56,10 @@ struct MagOffsetCounters {
 
 class MagOffset {
  public:
-  explicit MagOffset(const MagOffsetSettings& s = MagOffsetSettings{}) : s_(s) { reset(); }
+  explicit MagOffset(const MagOffsetSettings& s = MagOffsetSettings{})
+      : s_(s), cos2_half_min_(cos_sq_half(s.min_angle_rad)) {
+    reset();
+  }
   void reset();
   /// One sample: w the bias-corrected gyro (rad/s, sensor frame), dt the step since the
   /// previous sample (s; ≤ 0 or non-finite = gap: the stretch is restarted), mag the raw
@@ -75,7 +78,10 @@ class MagOffset {
   void restart(const Vec3& mag, bool usable);
   void add_pair(const Vec3& mag);
 
+  static float cos_sq_half(float angle_rad);
+
   MagOffsetSettings s_;
+  float cos2_half_min_;  ///< cos²(min_angle/2), from the settings once
   Quat q_rel_ = quat_identity<float>();  ///< current sensor frame → the pair's first frame (not normalised)
   Vec3 m_then_ = Vec3::Zero();
   bool have_then_ = false;

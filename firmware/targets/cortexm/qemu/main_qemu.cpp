@@ -520,10 +520,11 @@ int run_node(const char* path, int argc, char** argv) {
 
 // --- direct core replay -------------------------------------------------------------------
 /// The one float core of the image, shared by the replay and the benchmark (one mode runs per
-/// invocation; the microbit's 16 KiB RAM has no room for two), reset before each use.
-marg::Agof& float_core() {
+/// invocation; the microbit's 16 KiB RAM has no room for two), rebuilt on the given settings
+/// before each use.
+marg::Agof& float_core(const marg::AgofSettings& settings = marg::AgofSettings::product_default()) {
   static marg::Agof agof(marg::AgofSettings::product_default());
-  agof.reset();
+  agof = marg::Agof(settings);
   return agof;
 }
 
@@ -657,6 +658,10 @@ int run_bench(const char* path, std::uint32_t n) {
   const BenchResult rf = bench_core(path, agof, [](const cortexm::rec::Row& r) { return cortexm::to_sample(r); }, n);
   if (rf.updates == 0) return 3;
   report(sink, "agof-float", rf, empty);
+  // The same core without the online hard-iron estimate (the fixed core's default): its cost.
+  const BenchResult rn = bench_core(path, float_core(marg::AgofSettings::product_default_fixed()),
+                                    [](const cortexm::rec::Row& r) { return cortexm::to_sample(r); }, n);
+  report(sink, "agof-float-no-mag-offset", rn, empty);
 #if MARG_CM_FIXED
   static marg::AgofFixed fixed(marg::to_fixed(marg::AgofSettings::product_default_fixed()));
   const BenchResult rq = bench_core(
