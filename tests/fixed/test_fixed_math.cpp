@@ -29,12 +29,16 @@ TEST(FixedMath, IsqrtIsExactFloorAndNearest) {
     ASSERT_LE(static_cast<u128>(r) * r, x) << x;
     ASSERT_GT(static_cast<u128>(r + 1) * (r + 1), x) << x;
     const u64 n = fx::isqrt64(x, true);
+    // The word-wise isqrt64 gives the digit-by-digit method's result.
+    ASSERT_EQ(r, fx::isqrt_digits<u64>(x, false)) << x;
+    ASSERT_EQ(n, fx::isqrt_digits<u64>(x, true)) << x;
     // nearest: |n − √x| ≤ ½  ⇔  (n − ½)² ≤ x ≤ (n + ½)², i.e. n² − n < x + ... in integers:
     const u128 n2 = static_cast<u128>(n) * n;
     ASSERT_TRUE(n2 <= static_cast<u128>(x) + n && (n == 0 || n2 - n <= x)) << x;
   };
   for (u64 x : {u64{0}, u64{1}, u64{2}, u64{3}, u64{4}, u64{15}, u64{16}, u64{17},
-                std::numeric_limits<u64>::max(), (u64{1} << 62), (u64{1} << 62) - 1,
+                std::numeric_limits<u64>::max(), (u64{1} << 62), (u64{1} << 62) - 1, (u64{1} << 32),
+                (u64{1} << 32) - 1, (u64{1} << 60), (u64{1} << 60) + (u64{1} << 30),
                 u64{4294967295u} * u64{4294967295u}})
     check(x);
   std::mt19937_64 rng(7);

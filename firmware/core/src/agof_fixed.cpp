@@ -372,8 +372,11 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
       b15[0] = fx::kOneQ15;
       b15[1] = b15[2] = 0;
     }
-    predict(r, b15, M);
   }
+  i64 h_b[3];  // the predicted field, Q30 (r and b15 do not change below)
+  predict(r, b15, h_b);
+  if (!mag_used)
+    for (int i = 0; i < 3; ++i) M[i] = h_b[i];
   if (!have_field_ || !settings_.use_mag ||
       (settings_.imu_after_us > 0 && mag_reject_us_ >= settings_.imu_after_us)) {
     diag_.flags |= flag::kImuOnly;
@@ -390,13 +393,11 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
     if (acc_used) {
       ic = static_cast<i64>(mul16(hg15[0], a15[0])) + mul16(hg15[1], a15[1]) + mul16(hg15[2], a15[2]);
       if (field_in_use) {
-        i64 hb30[3];
-        predict(r, b15, hb30);
         i32 mp[3], hp[3];
         i32 m15[3], h15[3];
         for (int i = 0; i < 3; ++i) {
           m15[i] = fx::clamp32(rshr32(sat32(M[i]), 15), fx::kOneQ15);
-          h15[i] = fx::clamp32(rshr32(sat32(hb30[i]), 15), fx::kOneQ15);
+          h15[i] = fx::clamp32(rshr32(sat32(h_b[i]), 15), fx::kOneQ15);
         }
         const i32 ma = rshr32(mul16(m15[0], a15[0]) + mul16(m15[1], a15[1]) + mul16(m15[2], a15[2]), 15);
         const i32 ha = rshr32(mul16(h15[0], a15[0]) + mul16(h15[1], a15[1]) + mul16(h15[2], a15[2]), 15);
@@ -436,8 +437,6 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
 
   // 3–4. Residual and the Gauss–Newton direction Δq = q ⊗ z (gn_direction(), the float
   //      core's 3×3 form), from 15-bit predictions and a block-floating-point residual.
-  i64 h_b[3];
-  predict(r, b15, h_b);
   // ε in Q29 (|ε| ≤ 2 per component: within int32), then 14-bit mantissas.
   const i32 eps[6] = {rshr32(h_g[0] - A[0], 1), rshr32(h_g[1] - A[1], 1), rshr32(h_g[2] - A[2], 1),
                       rshr32(h_b[0] - M[0], 1), rshr32(h_b[1] - M[1], 1), rshr32(h_b[2] - M[2], 1)};
@@ -493,7 +492,7 @@ UpdateStatus AgofFixed::update(const MargSampleQ& s) {
       const i64 nb = bias_[i] + c.k_rest_bias.mul(sat32(lp30 - bias_[i]));
       bias_[i] = sat32(fx::clamp64(nb, settings_.max_bias_q30));
     }
-  } else {
+  } else if (c.zeta_dt.m != 0) {  // ζΔt = 0 adds 0 to a bias every path keeps within its limit
     // ω_e = vec(2 q* ⊗ q ⊗ x) = 2 vec(x), Q30
     for (int i = 0; i < 3; ++i) {
       const i64 nb = bias_[i] + c.zeta_dt.mul(sat32(fx::shl64(x[1 + i], 16)));

@@ -201,7 +201,7 @@ inline constexpr bool kSplitProducts = false;
 }
 
 /// floor(√x), digit by digit (no multiply, no divide); rounded to nearest when `nearest`. One
-/// method for both widths: U = u64 (isqrt64) or u32 (isqrt32, the cheap one on a 32-bit core).
+/// method for both widths: isqrt32 is it; isqrt64 below gives its u64 digits in 32-bit words.
 template <typename U>
 [[nodiscard]] constexpr U isqrt_digits(U x, bool nearest) {
   U rem = x, root = 0;
@@ -220,8 +220,39 @@ template <typename U>
   if (nearest && rem > root) ++root;
   return root;
 }
-[[nodiscard]] constexpr u64 isqrt64(u64 x, bool nearest = true) { return isqrt_digits<u64>(x, nearest); }
 [[nodiscard]] constexpr u32 isqrt32(u32 x, bool nearest = true) { return isqrt_digits<u32>(x, nearest); }
+/// The same digits as isqrt_digits<u64> (root and remainder, so the same result), in 32-bit
+/// words where they fit, for 32-bit cores without 64-bit registers: the high word's root by
+/// isqrt32, then the low word two bits a step (root r → 2r or 2r + 1: subtract 4r + 1 from
+/// the remainder 4·rem + the next two bits when it fits). The remainder stays ≤ 2r, so it fits
+/// 32 bits for 14 of the 16 low steps; the last two run in 64 bits.
+[[nodiscard]] constexpr u64 isqrt64(u64 x, bool nearest = true) {
+  const u32 hi = static_cast<u32>(x >> 32), lo = static_cast<u32>(x);
+  u32 root = isqrt32(hi, false);  // < 2^16
+  u32 rem = hi - root * root;     // ≤ 2·root
+  for (int i = 15; i >= 2; --i) {
+    rem = (rem << 2) | ((lo >> (2 * i)) & 3u);  // < 2^(19+k) after k low steps: ≤ 2^32 for k ≤ 13
+    const u32 trial = (root << 2) | 1u;
+    root <<= 1;
+    if (rem >= trial) {
+      rem -= trial;
+      root |= 1u;
+    }
+  }
+  u64 rem64 = rem, root64 = root;
+  for (int i = 1; i >= 0; --i) {
+    rem64 = (rem64 << 2) | ((lo >> (2 * i)) & 3u);
+    const u64 trial = (root64 << 2) | 1u;
+    root64 <<= 1;
+    if (rem64 >= trial) {
+      rem64 -= trial;
+      root64 |= 1u;
+    }
+  }
+  // rem = x − root²; round up when x > root² + root (as isqrt_digits).
+  if (nearest && rem64 > root64) ++root64;
+  return root64;
+}
 
 /// Shift that brings the largest magnitude m (> 0) into [2^(bits−1), 2^bits) as a mantissa:
 /// value = mantissa · 2^shift. Negative shift = the values are small and get shifted left.
@@ -276,8 +307,17 @@ constexpr void unit15_of_mantissas(const i32 (&w)[N], i32 (&out)[N]) {
 }
 
 /// 15-bit block mantissas of an int64 vector (block15) or of an int32 one (in 32-bit operations).
+/// An int64 vector whose elements all fit int32 takes the 32-bit form: block_bits() and
+/// block_bits32() pick the same shift and round alike, so the mantissas are the same.
 template <std::size_t N>
-constexpr bool block_mantissas15(const i64 (&v)[N], i32 (&w)[N], int& sh) { return block15<N>(v, w, sh); }
+constexpr bool block_mantissas15(const i64 (&v)[N], i32 (&w)[N], int& sh) {
+  i32 v32[N];  // written before use
+  for (std::size_t i = 0; i < N; ++i) {
+    if (v[i] < kI32Min || v[i] > kI32Max) return block15<N>(v, w, sh);
+    v32[i] = static_cast<i32>(v[i]);
+  }
+  return block_bits32<N>(v32, w, sh, 15);
+}
 template <std::size_t N>
 constexpr bool block_mantissas15(const i32 (&v)[N], i32 (&w)[N], int& sh) { return block_bits32<N>(v, w, sh, 15); }
 
