@@ -2,6 +2,7 @@
 //   marg-py-ref est FILTER RECORDING OUT.f64   marg_eval::run_filter's estimates (N×4 doubles,
 //                                              NaN before initialisation), raw little-endian,
 //                                              then score_estimates' 6 RMS values + n_scored
+//   (bench modes: samples per CPU second of the thread)
 //   marg-py-ref bench FILTER RECORDING REPS    samples/s of the C++ loop over the prepared
 //                                              samples (the core's update and the quaternion
 //                                              stored), best of REPS passes
@@ -12,7 +13,7 @@
 //                                              (FILTER: agof, agof-fixed, gda, kf, fqa with
 //                                              the Python classes' default settings)
 #include <algorithm>
-#include <chrono>
+#include <ctime>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -24,6 +25,14 @@
 #include "marg_eval/filters.hpp"
 
 namespace {
+
+/// CPU seconds of this thread: on a shared machine the time the scheduler gives to other jobs
+/// is not counted (bench.py times the Python side the same way).
+double cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 /// Best-of-reps samples/s of marg_py::run_batch over the recording's rows as numpy holds them.
 template <typename Core>
@@ -51,9 +60,9 @@ double bench_batch(const marg_host::Recording& rec, const typename Core::Setting
   for (int r = 0; r < reps; ++r) {
     Core core(settings);
     marg_host::SampleConverter conv;
-    const auto t0 = std::chrono::steady_clock::now();
+    const double t0 = cpu_s();
     marg_py::run_batch(core, conv, n, in, out);
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double s = cpu_s() - t0;
     best = std::max(best, static_cast<double>(n) / s);
   }
   return best;
@@ -121,13 +130,13 @@ int main(int argc, char** argv) {
     for (int r = 0; r < reps; ++r) {
       const auto run = filter->make();
       run->reset();
-      const auto t0 = std::chrono::steady_clock::now();
+      const double t0 = cpu_s();
       for (std::size_t i = 0; i < trial.samples.size(); ++i) {
         (void)run->update(trial.samples[i]);
         const auto& q = run->orientation();
         for (int k = 0; k < 4; ++k) out[4 * i + k] = q[k];
       }
-      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double s = cpu_s() - t0;
       best = std::max(best, static_cast<double>(trial.samples.size()) / s);
     }
     std::printf("%.0f\n", best);

@@ -5,7 +5,6 @@
 // node ids 0..255 that segment_of_node finds again, joints between two different existing
 // segments with free angles the joint type has, a heading segment that exists and a unit
 // axis, finite calibration times (still_s > 0), and parses to the same model twice.
-// sources: tools/body/src/config.cpp
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
