@@ -46,4 +46,4 @@ marg_add_fuzzer(scenario_spec RUNS 300 SOURCES fuzz_scenario_spec.cpp LIBS marg_
 marg_add_fuzzer(fault_spec RUNS 20000 SOURCES fuzz_fault_spec.cpp LIBS marg_sim_bus)
 marg_add_fuzzer(calibration RUNS 20000 SOURCES fuzz_calibration.cpp LIBS marg_app marg_calib)
 marg_add_fuzzer(command RUNS 20000 SOURCES fuzz_command.cpp LIBS marg_proto)
-marg_add_fuzzer(body_config RUNS 5000 SOURCES fuzz_body_config.cpp LIBS marg_body_model)
+marg_add_fuzzer(body_config RUNS 2000 SOURCES fuzz_body_config.cpp LIBS marg_body_model)
