@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "marg/agof.hpp"
+#include "marg/gda.hpp"
 
 namespace {
 
@@ -26,9 +27,10 @@ std::vector<marg::MargSample> make_samples(std::size_t n) {
   return out;
 }
 
-void run_agof(benchmark::State& state, const marg::AgofSettings& settings) {
+template <typename Filter, typename Settings>
+void run_filter(benchmark::State& state, const Settings& settings) {
   const auto samples = make_samples(4096);
-  marg::Agof f(settings);
+  Filter f(settings);
   std::size_t i = 0;
   for (auto _ : state) {
     auto st = f.update(samples[i]);
@@ -42,7 +44,15 @@ void run_agof(benchmark::State& state, const marg::AgofSettings& settings) {
   state.SetItemsProcessed(static_cast<int64_t>(state.iterations()));
 }
 
+void run_agof(benchmark::State& state, const marg::AgofSettings& settings) {
+  run_filter<marg::Agof>(state, settings);
+}
+
 void BM_AgofDefault(benchmark::State& s) { run_agof(s, marg::AgofSettings::product_default()); }
+// The product default without the online hard-iron estimate (the fixed core's default): its cost.
+void BM_AgofDefaultNoMagOffset(benchmark::State& s) { run_agof(s, marg::AgofSettings::product_default_fixed()); }
+// The in-run baseline of tools/bench-cortexm: Madgwick's MARG filter as x-io's MadgwickAHRS.c.
+void BM_GdaXio(benchmark::State& s) { run_filter<marg::Gda>(s, marg::GdaSettings::xio()); }
 void BM_AgofPaper(benchmark::State& s) { run_agof(s, marg::AgofSettings::paper()); }
 void BM_AgofAdaptiveWeights(benchmark::State& s) {
   auto st = marg::AgofSettings::paper();
@@ -50,6 +60,8 @@ void BM_AgofAdaptiveWeights(benchmark::State& s) {
   run_agof(s, st);
 }
 BENCHMARK(BM_AgofDefault);
+BENCHMARK(BM_AgofDefaultNoMagOffset);
+BENCHMARK(BM_GdaXio);
 BENCHMARK(BM_AgofPaper);
 BENCHMARK(BM_AgofAdaptiveWeights);
 
