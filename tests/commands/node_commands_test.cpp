@@ -127,6 +127,9 @@ TEST(NodeCommands, SettingsDigestChangesWithASetting) {
   EXPECT_TRUE(changes([](marg::AgofSettings& x) { x.imu_after_s += 0.5f; }));
   EXPECT_TRUE(changes([](marg::AgofSettings& x) { x.recover_angle_rad += 0.01f; }));
   EXPECT_TRUE(changes([](marg::AgofSettings& x) { x.heading_beta += 0.01f; }));
+  EXPECT_TRUE(changes([](marg::AgofSettings& x) { x.mag_rate_gain = !x.mag_rate_gain; }));
+  EXPECT_TRUE(changes([](marg::AgofSettings& x) { x.heading_zeta += 0.001f; }));
+  EXPECT_TRUE(changes([](marg::AgofSettings& x) { x.mag_catchup += 1.0f; }));
   EXPECT_TRUE(changes([](marg::AgofSettings& x) { x.max_mag_uT += 1.0f; }));
 }
 

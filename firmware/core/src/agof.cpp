@@ -86,6 +86,8 @@ void Agof::reset() {
   cand_us_ = 0;
   mag_off_.reset();
   ref_offset_ = Vec3::Zero();
+  since_fresh_us_ = 0;
+  catchup_us_ = 0;
   clock_.reset();
   initialised_ = false;
   diag_ = AgofDiagnostics{};
@@ -373,6 +375,13 @@ UpdateStatus Agof::update(const MargSample& s) {
     }
   }
 
+  // Time the fresh field sample of this update stands for (mag_rate_gain, heading_zeta).
+  since_fresh_us_ = std::min(since_fresh_us_ + dt_us, max_dt_us_);
+  std::int64_t field_us = dt_us;
+  if (mag_ok && s.mag_fresh) {
+    field_us = since_fresh_us_;
+    since_fresh_us_ = 0;
+  }
   Vec3 b = b_ref_;
   Vec3 M;
   bool mag_used = false;
@@ -496,6 +505,11 @@ UpdateStatus Agof::update(const MargSample& s) {
       field_in_use = true;
     }
   }
+  if (settings_.mag_catchup > 1.0f && have_field_ && mag_ok && s.mag_fresh && !startup && !field_in_use) {
+    // A fresh field rejected: its time is to be caught up once the field is in use again.
+    constexpr std::int64_t kMaxCatchupUs = 60000000;  // at most a minute of drift
+    catchup_us_ = std::min(catchup_us_ + field_us, kMaxCatchupUs);
+  }
   if (!mag_used) {
     // Adaptive reference: the last measurement vector, carried into the earth frame and back,
     // so the magnetometer rows carry no error while the sensor is rejected; without any field
@@ -551,9 +565,11 @@ UpdateStatus Agof::update(const MargSample& s) {
   //      basis [q, q⊗e_x, q⊗e_y, q⊗e_z] (gn_direction()): Δq = q ⊗ z.
   Quat z;
   Quat x = Quat::Zero();  // q̇_ε = q ⊗ x
+  Vec3 z_err = Vec3::Zero();  // the GN step before normalising: half the error rotation
   if (gn_direction(h_g, h_g - A, g_ref, h_b, h_b - M, b, settings_.mag_weight, z)) {
     if (settings_.tangent_step) z[0] = 0.0f;  // Δq − (q·Δq) q = q ⊗ [0, z_v]
     const float n = z.norm();                  // = |Δq| for unit q
+    z_err = z.tail<3>();
     if (std::isfinite(n) && n > kTinyStep) x = settings_.normalise_step ? Quat(z / n) : z;
   } else {
     diag_.flags |= flag::kSolveFailed;
@@ -565,10 +581,18 @@ UpdateStatus Agof::update(const MargSample& s) {
   Quat y;
   if (settings_.fusion == FusionForm::Simplified) {
     // q + (q̇_ω − β q̇_ε) Δt; with a heading gain, the part of x about the predicted vertical
-    // h_g (the heading correction) is scaled by β_h instead of β.
+    // h_g (the heading correction) is scaled by β_h instead of β; mag_rate_gain applies it
+    // over the time the fresh field sample stands for, mag_catchup raises it after a rejection.
     Vec3 corr = beta * x.tail<3>();
-    if (!startup && settings_.heading_beta > 0.0f)
-      corr += ((settings_.heading_beta - beta) * h_g.dot(x.tail<3>())) * h_g;
+    float hb = (!startup && settings_.heading_beta > 0.0f) ? settings_.heading_beta : beta;
+    if (settings_.mag_rate_gain && field_in_use && s.mag_fresh && !startup)
+      hb *= static_cast<float>(static_cast<std::int32_t>(field_us)) / static_cast<float>(static_cast<std::int32_t>(dt_us));
+    if (catchup_us_ > 0 && field_in_use && s.mag_fresh && !startup) {
+      hb *= settings_.mag_catchup;
+      catchup_us_ -= static_cast<std::int64_t>(settings_.mag_catchup * static_cast<float>(field_us));
+      if (catchup_us_ < 0) catchup_us_ = 0;
+    }
+    if (hb != beta) corr += ((hb - beta) * h_g.dot(x.tail<3>())) * h_g;
     y << -beta * x[0] * dt, (0.5f * wc - corr) * dt;
     diag_.gain = beta;
   } else {
@@ -606,10 +630,17 @@ UpdateStatus Agof::update(const MargSample& s) {
     const float kb = dt / (settings_.rest_bias_tau_s + dt);
     for (int i = 0; i < 3; ++i)
       bias_[i] = clampf(bias_[i] + kb * (rest_gyr_lp_[i] - bias_[i]), settings_.max_bias_rad_s);
-  } else if (settings_.zeta != 0.0f) {  // ζ = 0 would add ±0 to a bias already within its limit
-    // ω_e = vec(2 q* ⊗ q ⊗ x) = 2 vec(x)
+  } else if (settings_.zeta != 0.0f || settings_.heading_zeta > 0.0f) {
+    // ζ = 0 and no heading_zeta would add ±0 to a bias already within its limit.
+    // ω_e = vec(2 q* ⊗ q ⊗ x) = 2 vec(x); heading_zeta: the un-normalised heading error about
+    // h_g, over the time the fresh field sample stands for.
+    Vec3 hz = Vec3::Zero();
+    if (settings_.heading_zeta > 0.0f && field_in_use && !startup) {
+      const float dtm = static_cast<float>(static_cast<std::int32_t>(field_us)) * 1e-6f;
+      hz = (settings_.heading_zeta * 2.0f * dtm * h_g.dot(z_err)) * h_g;
+    }
     for (int i = 0; i < 3; ++i)
-      bias_[i] = clampf(bias_[i] + settings_.zeta * 2.0f * x[i + 1] * dt, settings_.max_bias_rad_s);
+      bias_[i] = clampf(bias_[i] + settings_.zeta * 2.0f * x[i + 1] * dt + hz[i], settings_.max_bias_rad_s);
   }
 
   // 7. Remember the measurement vector for the adaptive reference.

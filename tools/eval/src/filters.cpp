@@ -233,6 +233,9 @@ const std::vector<Param<marg::AgofSettings>>& agof_params() {
                                1.0 / kDegPerRad));
     p.push_back(bool_param<S>("mag_heading_only", &S::mag_heading_only, "the field corrects heading only (0|1)"));
     p.push_back(float_param<S>("heading_beta", &S::heading_beta, "gain on the heading part of the correction, 1/s (<=0 = beta)"));
+    p.push_back(bool_param<S>("mag_rate_gain", &S::mag_rate_gain, "heading correction over the time since the previous fresh field (0|1)"));
+    p.push_back(float_param<S>("heading_zeta", &S::heading_zeta, "gyro bias gain from the heading correction, 1/s (0 = off)"));
+    p.push_back(float_param<S>("mag_catchup", &S::mag_catchup, "heading gain factor after a rejection, for its time / factor (<=1 off)"));
     return p;
   }();
   return params;

@@ -138,6 +138,25 @@ struct AgofSettings {
   /// the reference (|m₀| and its direction) is learned again from the current estimate.
   /// Float core only (to_fixed() refuses it: unsupported::kMagOffset).
   bool mag_offset = false;
+  /// Heading correction at the magnetometer's own rate (extension): on a fresh field sample
+  /// the heading part of the correction is applied over the time since the previous fresh
+  /// sample (at most max_dt) instead of this sample's Δt, so a magnetometer slower than the
+  /// gyro (a phone's 50 Hz beside 100–200 Hz) corrects heading by the same angle per second
+  /// as one sampled with the gyro. Float core only (unsupported::kMagRateGain).
+  bool mag_rate_gain = false;
+  /// Gyro bias from the field's heading alone, 1/s² (0 = off): ω_b += ζ_h · 2(v·z) v · Δt_m,
+  /// v the predicted vertical, z the Gauss–Newton step before it is normalised (half the
+  /// error rotation), Δt_m the time since the previous fresh field sample; only on samples
+  /// whose field is in use. An integral gain on the heading error: the field's heading is
+  /// not moved by linear acceleration, which ζ (on the whole, normalised step) integrates in
+  /// motion. Float core only (unsupported::kHeadingZeta).
+  float heading_zeta = 0.0f;
+  /// Catch-up after a magnetic disturbance (extension; VQF's rejection factor): the time T
+  /// for which fresh field samples were rejected (at most 60 s) is remembered, and once the
+  /// field is in use again the heading gain is this factor higher until T / factor has passed,
+  /// so the heading the gyro drifted meanwhile is corrected sooner. ≤ 1 = off. Float core only
+  /// (unsupported::kMagCatchup).
+  float mag_catchup = 0.0f;
 
   /// Tian & Tan's Table I values (β, ζ, ε_a, ε_m), simplified fusion, no extensions.
   [[nodiscard]] static AgofSettings paper();
@@ -271,6 +290,8 @@ class Agof {
   std::int64_t cand_us_ = 0;
   MagOffset mag_off_;
   Vec3 ref_offset_ = Vec3::Zero();  ///< the offset in use when the field reference was learned
+  std::int64_t since_fresh_us_ = 0;  ///< time since the previous fresh field sample (at most max_dt)
+  std::int64_t catchup_us_ = 0;      ///< rejection time still to catch up (mag_catchup)
   SampleClock clock_;
   bool initialised_ = false;
   AgofDiagnostics diag_{};

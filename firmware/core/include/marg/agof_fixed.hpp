@@ -125,6 +125,9 @@ constexpr std::uint16_t kOutOfRange = 1u << 5;       ///< a value outside its fo
 constexpr std::uint16_t kFieldConsistency = 1u << 6; ///< field_consistent_s > 0 (re-learning gated on consistency)
 constexpr std::uint16_t kHeadingBeta = 1u << 7;      ///< heading_beta > 0
 constexpr std::uint16_t kMagOffset = 1u << 8;        ///< mag_offset (online hard-iron estimate, float core only)
+constexpr std::uint16_t kMagRateGain = 1u << 9;      ///< mag_rate_gain (heading gain at the magnetometer's rate)
+constexpr std::uint16_t kHeadingZeta = 1u << 10;     ///< heading_zeta > 0 (gyro bias from the heading)
+constexpr std::uint16_t kMagCatchup = 1u << 11;      ///< mag_catchup > 1 (heading catch-up after a disturbance)
 }  // namespace unsupported
 
 /// The float core's AgofSettings in integers (field by field the same meaning; units and
