@@ -198,8 +198,9 @@ TEST(AgofMagOffset, WithoutAnOffsetTheSwitchChangesNothing) {
 }
 
 TEST(AgofMagOffset, FixedCoreRefusesIt) {
-  EXPECT_EQ(marg::to_fixed(with_offset_estimate()).unsupported, marg::unsupported::kMagOffset);
-  marg::AgofSettings s = with_offset_estimate();
+  marg::AgofSettings s = marg::AgofSettings::product_default_fixed();
+  s.mag_offset = true;
+  EXPECT_EQ(marg::to_fixed(s).unsupported, marg::unsupported::kMagOffset);
   s.mag_offset = false;
   EXPECT_EQ(marg::to_fixed(s).unsupported, 0u);
 }

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <string>
 #include <vector>
+#include <utility>
 
 #include "marg_eval/evaluate.hpp"
 #include "marg_eval/filters.hpp"
@@ -22,9 +23,10 @@ namespace {
 
 constexpr double kMarginDeg = 0.1;
 // Means at the last re-tune (the value that the bound adds kMarginDeg to).
-constexpr double kBroadAgofMeanDeg = 2.582;
-constexpr double kTyrexAgofMeanDeg = 5.442;
-// The fixed core's default (without the online hard-iron estimate) at the last re-tune.
+constexpr double kBroadAgofMeanDeg = 2.577;
+constexpr double kTyrexAgofMeanDeg = 4.968;
+// The fixed core's default (without the float-only extensions: the online hard-iron estimate and
+// the bias from the heading) at the last re-tune.
 constexpr double kBroadFixedMeanDeg = 2.904;
 constexpr double kTyrexFixedMeanDeg = 5.454;
 // The fixed-point core runs product_default_fixed(); its mean may differ from the float core's
@@ -39,13 +41,13 @@ struct Means {
 };
 
 /// Mean total RMSE of each filter of `list` (one batch; a name appears once in a batch),
-/// with `key=value` set on the last one when given.
-std::vector<double> batch_means(const std::vector<std::string>& files, const char* list, const char* key,
-                                const char* value, std::size_t& trials) {
+/// with the `key=value` pairs of `sets` set on the last one.
+std::vector<double> batch_means(const std::vector<std::string>& files, const char* list,
+                                const std::vector<std::pair<const char*, const char*>>& sets, std::size_t& trials) {
   std::string error;
   std::vector<std::unique_ptr<marg_eval::FilterConfig>> filters;
   EXPECT_TRUE(marg_eval::parse_filter_list(list, filters, error)) << error;
-  if (key != nullptr) {
+  for (const auto& [key, value] : sets) {
     EXPECT_TRUE(!filters.empty() && filters.back()->set(key, value, error)) << error;
   }
   marg_eval::BatchOptions opt;
@@ -67,9 +69,10 @@ Means run(const std::string& dir, std::size_t expected_trials) {
   EXPECT_TRUE(marg_eval::expand_inputs({dir}, files, notes, error)) << error;
   EXPECT_EQ(files.size(), expected_trials) << dir;
   std::size_t n1 = 0, n2 = 0;
-  const std::vector<double> a = batch_means(files, "agof,agof-fixed", nullptr, nullptr, n1);
-  // The float core on the fixed core's settings (the default without the estimate).
-  const std::vector<double> b = batch_means(files, "agof", "mag_offset", "0", n2);
+  const std::vector<double> a = batch_means(files, "agof,agof-fixed", {}, n1);
+  // The float core on the fixed core's settings (the default without its float-only parts:
+  // the hard-iron estimate and the bias from the heading).
+  const std::vector<double> b = batch_means(files, "agof", {{"mag_offset", "0"}, {"heading_zeta", "0"}}, n2);
   if (a.size() != 2 || b.size() != 1 || n1 != n2) return m;
   m.agof = a[0];
   m.fixed = a[1];

@@ -25,13 +25,15 @@ AgofSettings AgofSettings::product_default() {
   s.startup_s = 3.0f;
   s.field_window = true;
   s.mag_offset = true;
+  s.heading_zeta = 0.001f;
   s.tangent_step = true;
   return s;
 }
 
 AgofSettings AgofSettings::product_default_fixed() {
   AgofSettings s = product_default();
-  s.mag_offset = false;  // float core only (to_fixed() refuses it)
+  s.mag_offset = false;     // float core only (to_fixed() refuses it)
+  s.heading_zeta = 0.0f;    // float core only (to_fixed() refuses it)
   return s;
 }
 
