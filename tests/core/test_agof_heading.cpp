@@ -107,6 +107,7 @@ struct DriftRun {
 
 DriftRun drift_run(const marg::AgofSettings& s, double probe_s) {
   SynthConfig c;
+  c.rate_hz = 50.0;  // cheap: 4,500 samples
   c.duration_s = 90.0;
   c.omega = [](double) { return V3(0.0, 0.0, 0.2); };
   c.gyro_bias = V3(0.0, 0.0, 0.5 * kDeg);
