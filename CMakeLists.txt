@@ -46,8 +46,9 @@ if(MARG_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
   # The sanitizer build (asan preset): the libraries (cores, drivers, tools) at -O1, the test
-  # programs at -O0 (tests/CMakeLists.txt). Eigen code at -O0 under ASan runs 10x slower
-  # (the suite spent most of its time there); -O1 keeps the reports usable (ASan's own advice).
+  # programs at -O0 (tests/CMakeLists.txt). Eigen code at -O0 under ASan runs many times slower
+  # and the suite spent most of its time there (figures: docs/session-notes/s5-lead.md); -O1
+  # keeps the reports usable (ASan's own advice).
   # The fuzz build sets its own -O1 (CMakePresets.json).
   if(NOT MARG_FUZZ AND CMAKE_BUILD_TYPE STREQUAL "Debug")
     add_compile_options(-O1)

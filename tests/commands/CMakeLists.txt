@@ -23,7 +23,8 @@ set_tests_properties(commands_e2e_calibration PROPERTIES LABELS "commands;calib"
 # (tests/qemu is configured after this folder: the same tool checks and default tree here.)
 find_program(MARG_ARM_CXX arm-none-eabi-g++)
 find_program(MARG_QEMU_ARM qemu-system-arm)
-if(MARG_ARM_CXX AND MARG_QEMU_ARM)
+# Not in the sanitizer build, which has no QEMU fixtures (tests/qemu/CMakeLists.txt).
+if(MARG_ARM_CXX AND MARG_QEMU_ARM AND NOT MARG_SANITIZE)
   set(_arm_dir ${CMAKE_SOURCE_DIR}/build/arm)
   if(DEFINED MARG_ARM_BUILD_DIR)
     set(_arm_dir ${MARG_ARM_BUILD_DIR})

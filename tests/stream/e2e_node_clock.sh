@@ -11,8 +11,10 @@ need python3
 "$MARG_SCENARIO" --name static --seed 1 --duration 2 --rate 200 --out "$T/rec.csv" 2>"$T/scenario.err"
 # The counter starts 1 s before its wrap: it wraps 1 s into the stream.
 OFFSET=$(( (1 << 32) - 1000000 ))
-# Both node-sims start the recording on one wall instant, 0.5 s from now (--start-at).
-START=$(python3 -c 'import time; print("%.6f" % (time.monotonic() + 0.5))')
+# Both node-sims start the recording on one wall instant, 1.5 s from now (--start-at): margin
+# for two process start-ups on a loaded host (a node-sim that starts its recording late says so
+# and exits 1).
+START=$(python3 -c 'import time; print("%.6f" % (time.monotonic() + 1.5))')
 "$NODE_SIM" --recording "$T/rec.csv" --serial-file "$T/stream.bin" --speed 1 --node-id 5 --out "$T/sim.csv" \
   --clock-offset-us $OFFSET --clock-ppm 80 --latency-jitter-us 500 --latency-seed 7 --truth "$T/truth.csv" \
   --start-at "$START" 2>"$T/sim.err" &
@@ -51,12 +53,20 @@ ts = [float(t["true_s"]) for t in truth]
 ppm = ((un[-1] - un[0]) * 1e-6 / (ts[-1] - ts[0]) - 1) * 1e6
 assert abs(ppm - 80) < 0.5, ppm
 lat = [float(t["sent_s"]) - ts[i] for i, t in enumerate(truth)]
+drawn = [float(t["drawn_s"]) for t in truth]
 mean = sum(lat) / len(lat)
-assert min(lat) >= 0, min(lat)
-# At least the 0.5 ms asked for on average (exponential, 400 draws: 0.4 is 4 sigma below);
-# the host adds its own sleep overshoot (6.7 ms mean once at a load of 16), hence the loose top.
-assert 0.4e-3 < mean < 0.1, mean
-print(f"frames {len(truth)}, wrap at frame {wraps[0]}, drift {ppm:.3f} ppm, latency mean {mean*1e3:.3f} ms, min {min(lat)*1e3:.3f} ms")
+dmean = sum(drawn) / len(drawn)
+# The drawn latencies: exponential of mean 0.5 ms (400 draws: the mean's sigma is 0.025 ms,
+# the bounds are 4 sigma), all different (a seeded generator, not a constant).
+assert 0.4e-3 < dmean < 0.6e-3, dmean
+assert len(set(drawn)) > 0.9 * len(drawn), len(set(drawn))
+# Every frame waited at least its drawn latency after its instant (the FIFO order and the
+# host's sleep overshoot only add; 1 us for the printed rounding).
+assert min(l - d for l, d in zip(lat, drawn)) >= -1e-6, min(l - d for l, d in zip(lat, drawn))
+# Node 6 has no jitter: nothing drawn.
+assert all(float(t["drawn_s"]) == 0.0 for t in t2)
+print(f"frames {len(truth)}, wrap at frame {wraps[0]}, drift {ppm:.3f} ppm, drawn latency mean {dmean*1e3:.3f} ms, "
+      f"sent after the instant {mean*1e3:.3f} ms on average")
 EOF
 # --out keeps t from the recording start whatever the offset.
 head -2 "$T/sim.csv" | tail -1 | grep -q '^0\.0' || fail "--out does not start at 0: $(head -2 "$T/sim.csv" | tail -1)"
@@ -68,4 +78,26 @@ expect_eq "$rc" 2 "--clock-ppm 1001: exit status"
 rc=0; "$NODE_SIM" --recording "$T/rec.csv" --out "$T/x.csv" --start-at 1 2>"$T/refuse.err" || rc=$?
 expect_eq "$rc" 2 "--start-at without a link: exit status"
 grep -q "start-at paces a link" "$T/refuse.err" || fail "no reason for the --start-at refusal"
+# A --start-at that has passed, hexadecimal or octal-looking offsets (decimal only: 010 is ten),
+# --truth without a link or with text frames, jitter without --speed or above 1 s.
+NOW=$(python3 -c 'import time; print("%.6f" % (time.monotonic() - 1))')
+rc=0; "$NODE_SIM" --recording "$T/rec.csv" --serial-file "$T/x.bin" --speed 1 --start-at "$NOW" 2>"$T/refuse.err" || rc=$?
+expect_eq "$rc" 2 "--start-at in the past: exit status"
+grep -q "has passed" "$T/refuse.err" || fail "no reason for the past --start-at refusal"
+rc=0; "$NODE_SIM" --recording "$T/rec.csv" --out "$T/x.csv" --clock-offset-us 0x10 2>/dev/null || rc=$?
+expect_eq "$rc" 2 "--clock-offset-us 0x10: exit status"
+"$NODE_SIM" --recording "$T/rec.csv" --serial-file "$T/x.bin" --speed 100 --clock-offset-us 010 --truth "$T/x_truth.csv" \
+  2>/dev/null || fail "--clock-offset-us 010 refused"
+head -2 "$T/x_truth.csv" | tail -1 | cut -d, -f3 | grep -qx 10 || fail "--clock-offset-us 010 is not ten: $(head -2 "$T/x_truth.csv")"
+rc=0; "$NODE_SIM" --recording "$T/rec.csv" --out "$T/x.csv" --speed 1 --truth "$T/t.csv" 2>"$T/refuse.err" || rc=$?
+expect_eq "$rc" 2 "--truth without a link: exit status"
+grep -q "truth needs a link" "$T/refuse.err" || fail "no reason for the --truth refusal"
+rc=0; "$NODE_SIM" --recording "$T/rec.csv" --serial-file "$T/x.bin" --speed 1 --format text --truth "$T/t.csv" 2>"$T/refuse.err" || rc=$?
+expect_eq "$rc" 2 "--truth with text frames: exit status"
+grep -q "binary frames" "$T/refuse.err" || fail "no reason for the --truth text refusal"
+rc=0; "$NODE_SIM" --recording "$T/rec.csv" --out "$T/x.csv" --latency-jitter-us 500 2>"$T/refuse.err" || rc=$?
+expect_eq "$rc" 2 "--latency-jitter-us without --speed: exit status"
+grep -q "need --speed > 0" "$T/refuse.err" || fail "no reason for the jitter refusal"
+rc=0; "$NODE_SIM" --recording "$T/rec.csv" --out "$T/x.csv" --speed 1 --latency-jitter-us 2e6 2>/dev/null || rc=$?
+expect_eq "$rc" 2 "--latency-jitter-us 2e6: exit status"
 echo "PASS: node-sim clock offset, wrap, drift and link latency against its truth file"

@@ -111,6 +111,7 @@ hal::Status LinkSink::write(hal::ConstBytes data) {
     // for a seed on every platform.
     const double u = static_cast<double>(rng_() >> 11) * (1.0 / 9007199254740992.0);
     const double lat_us = -jitter_mean_us_ * std::log1p(-u);
+    last_drawn_us_ = lat_us;
     auto due = std::chrono::steady_clock::time_point(std::chrono::nanoseconds(wall_ns_at(clock_.now_us()))) +
                std::chrono::nanoseconds(static_cast<std::int64_t>(lat_us * 1e3));
     if (due < send_due_) due = send_due_;  // a FIFO link: never ahead of the frame before

@@ -68,6 +68,9 @@ class LinkSink final : public hal::ByteSink {
   [[nodiscard]] std::int64_t wall_ns_at(std::int64_t v_us) const;
   /// The wall time (steady_clock ns) at which the last write went out.
   [[nodiscard]] std::int64_t last_sent_ns() const { return last_sent_ns_; }
+  /// The latency drawn for the last write (µs; 0 without jitter). What it actually waited can
+  /// be more: the FIFO order and the host's sleep overshoot only add.
+  [[nodiscard]] double last_drawn_us() const { return last_drawn_us_; }
   [[nodiscard]] bool started() const { return started_; }
   [[nodiscard]] bool dead() const { return dead_; }
   [[nodiscard]] std::uint64_t bytes() const { return bytes_; }
@@ -84,6 +87,7 @@ class LinkSink final : public hal::ByteSink {
   std::mt19937_64 rng_{1};
   std::chrono::steady_clock::time_point send_due_{};  ///< the last write's departure (FIFO)
   std::int64_t last_sent_ns_ = 0;
+  double last_drawn_us_ = 0.0;
   bool started_ = false;
   std::int64_t v0_us_ = 0;
   std::chrono::steady_clock::time_point w0_{};

@@ -20,6 +20,7 @@
 // is read too) and from a --commands script of "<seconds> <command>" lines; replies to the
 // script's commands (and any others) are printed on stderr or written to --replies.
 // SPEC syntax: sim/bus/include/sim/fault.hpp (e.g. lis3mdl:nack@reg=0x28,from=2.0s,count=10).
+#include <chrono>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -57,12 +58,13 @@ class TruthSink final : public hal::ByteSink {
     std::uint32_t seq;
     std::uint32_t t_wire_us;
     std::int64_t sent_ns;
+    double drawn_us;
   };
   explicit TruthSink(sim::LinkSink& link) : link_(link) {}
   hal::Status write(hal::ConstBytes data) override {
     const hal::Status s = link_.write(data);
     if (s == hal::Status::Ok)
-      dec_.feed(data, [&](const proto::Frame& f) { sent_.push_back({f.node_id, f.seq, f.t_us, link_.last_sent_ns()}); });
+      dec_.feed(data, [&](const proto::Frame& f) { sent_.push_back({f.node_id, f.seq, f.t_us, link_.last_sent_ns(), link_.last_drawn_us()}); });
     return s;
   }
   [[nodiscard]] const std::vector<Sent>& sent() const { return sent_; }
@@ -178,7 +180,7 @@ int main(int argc, char** argv) {
     else if (a == "--clock-offset-us" || a == "--latency-seed") {
       if (!value(v)) return usage();
       char* end = nullptr;
-      const unsigned long long x = std::strtoull(v.c_str(), &end, 0);
+      const unsigned long long x = std::strtoull(v.c_str(), &end, 10);
       if (end == v.c_str() || *end != '\0' || v[0] == '-' || x > (1ull << 62)) return usage();
       (a == "--latency-seed" ? latency_seed : clock_offset_us) = x;
     }
@@ -222,6 +224,14 @@ int main(int argc, char** argv) {
   if (start_at >= 0.0 && (!(speed > 0.0) || (serial_path.empty() && tcp_addr.empty()))) {
     std::fprintf(stderr, "node-sim: --start-at paces a link: it needs --serial, --serial-file or --tcp and --speed > 0\n");
     return 2;
+  }
+  if (start_at >= 0.0) {
+    const double now_s = static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                             std::chrono::steady_clock::now().time_since_epoch()).count()) * 1e-9;
+    if (start_at <= now_s) {
+      std::fprintf(stderr, "node-sim: --start-at %.6f has passed (the steady clock reads %.6f)\n", start_at, now_s);
+      return 2;
+    }
   }
   if (!truth_path.empty() && (!(speed > 0.0) || (serial_path.empty() && tcp_addr.empty()) ||
                               config.output.format != app::OutputFormat::Binary)) {
@@ -309,10 +319,18 @@ int main(int argc, char** argv) {
     link->set_clock_ppm(clock_ppm);
     link->set_latency_jitter(jitter_us, latency_seed);
   }
+  // How late the recording started against --start-at (> 0: the frames due by then left in a
+  // burst, so the replay was not in step: exit status 1).
+  std::int64_t start_late_ns = 0;
   if (link && start_at >= 0.0) {
     sim::LinkSink* l = link.get();
     const auto wall_ns = static_cast<std::int64_t>(std::llround(start_at * 1e9));
-    rig.on_recording_start = [l, wall_ns](std::int64_t t0) { l->anchor(t0, wall_ns); };
+    rig.on_recording_start = [l, wall_ns, &start_late_ns](std::int64_t t0) {
+      const std::int64_t now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                      std::chrono::steady_clock::now().time_since_epoch()).count();
+      start_late_ns = now_ns - wall_ns;
+      l->anchor(t0, wall_ns);
+    };
   }
   std::unique_ptr<TruthSink> truth;
   if (link && !truth_path.empty()) truth = std::make_unique<TruthSink>(*link);
@@ -352,7 +370,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "node-sim: cannot write '%s'\n", truth_path.c_str());
       return 1;
     }
-    std::fprintf(f, "node,seq,node_us,true_s,sent_s\n");
+    std::fprintf(f, "node,seq,node_us,true_s,sent_s,drawn_s\n");
     const std::int64_t origin = res.t0_us - rig.time_offset_us;
     // The first stamp's wrap count: the one nearest the offset (the counter at the start).
     std::int64_t ext = 0;
@@ -368,8 +386,9 @@ int main(int argc, char** argv) {
         ext += static_cast<std::int32_t>(x.t_wire_us - prev);
       }
       prev = x.t_wire_us;
-      std::fprintf(f, "%u,%" PRIu32 ",%" PRIu32 ",%.9f,%.9f\n", static_cast<unsigned>(x.node), x.seq, x.t_wire_us,
-                   static_cast<double>(link->wall_ns_at(origin + ext)) * 1e-9, static_cast<double>(x.sent_ns) * 1e-9);
+      std::fprintf(f, "%u,%" PRIu32 ",%" PRIu32 ",%.9f,%.9f,%.9f\n", static_cast<unsigned>(x.node), x.seq, x.t_wire_us,
+                   static_cast<double>(link->wall_ns_at(origin + ext)) * 1e-9, static_cast<double>(x.sent_ns) * 1e-9,
+                   x.drawn_us * 1e-6);
     }
     write_ok = std::fclose(f) == 0 && write_ok;
   }
@@ -435,5 +454,8 @@ int main(int argc, char** argv) {
                  static_cast<unsigned long long>(link->bytes()), link->failures(),
                  link->dead() ? " (gave up: link dead)" : "");
   }
-  return ok && write_ok && !(link && link->dead()) ? 0 : 1;
+  if (start_late_ns > 0)
+    std::fprintf(stderr, "node-sim: the recording started %.3f ms after --start-at: the frames due by then left at once\n",
+                 static_cast<double>(start_late_ns) * 1e-6);
+  return ok && write_ok && !(link && link->dead()) && start_late_ns <= 0 ? 0 : 1;
 }

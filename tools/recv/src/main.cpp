@@ -675,11 +675,14 @@ int main(int argc, char** argv) {
     std::fprintf(stderr,
                  "marg-recv: node %d: frames=%u gaps=%u lost=%u out_of_order=%u last_seq=%u rows=%llu "
                  "skipped_rows=%llu clock_fitted=%d clock_drift_ppm=%.2f clock_resid_ms=%.3f clock_worst_ms=%.3f "
-                 "clock_rms_ms=%.3f clock_chunks=%llu clock_resets=%u gaps_marked=%u gap_s=%.3f link=%s\n",
+                 "clock_rms_ms=%.3f clock_chunks=%llu clock_resets=%u gaps_marked=%u gap_s=%.3f rec_rows=%llu "
+                 "rec_skipped=%llu link=%s\n",
                  id, st.frames, st.gaps, st.lost, st.out_of_order, st.last_seq,
                  static_cast<unsigned long long>(v.rows_written), static_cast<unsigned long long>(v.rows_skipped),
                  c.fitted() ? 1 : 0, c.fit().drift_ppm(), c.residual_ms(), c.worst_ms(), c.rms_ms(),
-                 static_cast<unsigned long long>(c.chunks()), c.resets(), v.gaps_marked, v.gap_s, v.link.c_str());
+                 static_cast<unsigned long long>(c.chunks()), c.resets(), v.gaps_marked, v.gap_s,
+                 static_cast<unsigned long long>(v.rec_rows), static_cast<unsigned long long>(v.rec_skipped),
+                 v.link.c_str());
     for (const auto& g : v.first_gaps)
       std::fprintf(stderr, "marg-recv: node %d: gap %.6f .. %.6f s (receiver clock)\n", id, g[0], g[1]);
   }
