@@ -311,3 +311,24 @@ TEST(Icm20948FifoDriver, NackInTheSecondBurstKeepsTheRestForTheNextCall) {
 }
 
 }  // namespace
+
+// A sample beyond the batch's room (the drivers' burst sizing should never let it happen) is
+// refused and counted, not written past the end of FifoBatch::s.
+TEST(FifoBatch, PushBeyondRoomIsRefusedAndCounted) {
+  drivers::FifoBatch b;
+  b.begin(true, false);
+  drivers::StuckDetector<6> stuck;
+  drivers::DriverCounters counters;
+  for (std::size_t i = 0; i < drivers::FifoBatch::kMax; ++i) {
+    const std::int16_t raw[6] = {static_cast<std::int16_t>(i), 0, 0, 0, 0, 100};
+    EXPECT_TRUE(drivers::push_fifo_sample(b, raw, 1.0f, 1.0f, static_cast<std::int64_t>(i), stuck, 1000, counters));
+  }
+  const std::int16_t extra[6] = {999, 0, 0, 0, 0, 100};
+  EXPECT_FALSE(drivers::push_fifo_sample(b, extra, 1.0f, 1.0f, 999, stuck, 1000, counters));
+  EXPECT_FALSE(drivers::push_fifo_sample(b, extra, 1.0f, 1.0f, 1000, stuck, 1000, counters));
+  EXPECT_EQ(b.n, drivers::FifoBatch::kMax);
+  EXPECT_EQ(b.discarded, 2u);
+  EXPECT_EQ(counters.fifo_discarded, 2u);
+  EXPECT_EQ(b.s[drivers::FifoBatch::kMax - 1].r.raw[0], static_cast<std::int16_t>(drivers::FifoBatch::kMax - 1));
+  EXPECT_EQ(b.s[drivers::FifoBatch::kMax - 1].chip_time_us, static_cast<std::int64_t>(drivers::FifoBatch::kMax - 1));
+}

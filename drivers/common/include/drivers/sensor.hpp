@@ -24,7 +24,7 @@ struct DriverCounters {
   std::uint32_t stuck = 0;             ///< reads flagged as stuck output
   std::uint32_t fifo_overflows = 0;    ///< FIFO reads that found the chip's overflow flag set
   std::uint32_t fifo_bad_count = 0;    ///< FIFO levels beyond the chip's depth (FIFO flushed)
-  std::uint32_t fifo_discarded = 0;    ///< partial FIFO samples thrown away
+  std::uint32_t fifo_discarded = 0;    ///< partial FIFO samples, or samples beyond a batch's room, thrown away
   std::uint32_t fifo_bad_tags = 0;     ///< LSM6DSOX FIFO words with a tag the driver did not enable
 };
 
@@ -54,7 +54,7 @@ struct FifoBatch {
   bool overflow = false;       ///< the chip's overflow flag: samples were lost before these
   bool more = false;           ///< the FIFO still holds samples after these
   bool first_after_init = false;  ///< the first batch since init(): no continuity with earlier ones
-  std::uint32_t discarded = 0;    ///< partial samples (words or bytes cut by an overflow) thrown away
+  std::uint32_t discarded = 0;    ///< partial samples (cut by an overflow) or samples beyond kMax thrown away
   std::uint32_t pending = 0;      ///< whole samples the chip held at this call's level read
 
   /// Empties the batch at the start of a read_fifo() call.
@@ -180,18 +180,26 @@ class StuckDetector {
   bool have_ = false;
 };
 
-/// Appends one decoded FIFO sample (raw counts gx gy gz ax ay az) to a batch that has room
-/// (b.n < FifoBatch::kMax, which read_fifo's burst sizing ensures): scaled, saturation flagged,
-/// the chip time set, and the stuck detector run (a stuck sample counted in `counters`).
-inline void push_fifo_sample(FifoBatch& b, const std::int16_t (&raw)[6], float gyro_scale, float acc_scale,
+/// Appends one decoded FIFO sample (raw counts gx gy gz ax ay az) to the batch: scaled,
+/// saturation flagged, the chip time set, and the stuck detector run (a stuck sample counted in
+/// `counters`). read_fifo's burst sizing keeps b.n below FifoBatch::kMax; a sample that would
+/// not fit all the same is refused: counted in b.discarded and counters.fifo_discarded, and
+/// false returned.
+inline bool push_fifo_sample(FifoBatch& b, const std::int16_t (&raw)[6], float gyro_scale, float acc_scale,
                              std::int64_t chip_time_us, StuckDetector<6>& stuck, std::uint32_t stuck_limit,
                              DriverCounters& counters) {
+  if (b.n >= FifoBatch::kMax) {
+    ++b.discarded;
+    ++counters.fifo_discarded;
+    return false;
+  }
   FifoSample& fs = b.s[b.n++];
   for (std::size_t i = 0; i < 6; ++i) fs.r.raw[i] = raw[i];
   scale_imu(fs.r, gyro_scale, acc_scale);
   fs.chip_time_us = chip_time_us;
   fs.stuck = stuck.update(fs.r.raw, stuck_limit);
   if (fs.stuck) ++counters.stuck;
+  return true;
 }
 
 }  // namespace drivers
