@@ -3,6 +3,7 @@
 // and the IWDG's register values and timeout. Not a real board: see hal/cortexm/README.md.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <vector>
@@ -21,8 +22,12 @@ struct Flash : ::testing::Test {
   sim::VirtualClock clock{1000};
   sim::VirtualBus bus;
   sim::f411::Machine m{clock, bus};
-  f411::FlashStorage st;
-  void SetUp() override { ASSERT_EQ(f411::board_init(), hal::Status::Ok); }
+  f411::SysTickClock systick;
+  f411::FlashStorage st{systick};
+  void SetUp() override {
+    ASSERT_EQ(f411::board_init(), hal::Status::Ok);
+    systick.start();
+  }
   void TearDown() override { EXPECT_TRUE(m.violations().empty()) << sim::f411::join(m.violations()); }
 };
 
@@ -90,6 +95,22 @@ TEST_F(Flash, AbRecordSurvivesAPowerCutAtEveryFlashStep) {
   // Cut before the last word is programmed: the previous record every time.
   EXPECT_EQ(old_seen, static_cast<int>(steps));
   EXPECT_EQ(new_seen, 0);
+}
+
+TEST_F(Flash, AControllerBusyForEverTimesOutAndTouchesNothing) {
+  const std::vector<std::uint8_t> before(m.flash(), m.flash() + sim::f411::Machine::kFlashBytes);
+  m.flash_busy_forever(true);
+  const auto b = pattern(16, 3);
+  const std::int64_t t0 = systick.now_us();
+  EXPECT_EQ(st.write(0, hal::ConstBytes(b.data(), b.size())), hal::Status::Timeout);
+  const std::int64_t waited = systick.now_us() - t0;
+  EXPECT_GE(waited, f411::FlashStorage::kBusyTimeoutUs);
+  EXPECT_LT(waited, f411::FlashStorage::kBusyTimeoutUs + 1000);
+  EXPECT_EQ(m.flash_erases(), 0u);
+  EXPECT_EQ(m.flash_programs(), 0u);
+  EXPECT_TRUE(std::equal(before.begin(), before.end(), m.flash()));
+  m.flash_busy_forever(false);
+  EXPECT_EQ(st.write(0, hal::ConstBytes(b.data(), b.size())), hal::Status::Ok);  // and works again
 }
 
 // --- IWDG ---------------------------------------------------------------------------------

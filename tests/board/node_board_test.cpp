@@ -144,7 +144,7 @@ TEST(NodeOnBoardHal, RunsEndToEndAndMatchesTheSimulationHal) {
     i2c.init();
     f411::ExtiDataReady drdy(systick);
     drdy.init();
-    f411::FlashStorage storage;
+    f411::FlashStorage storage(systick);
     drivers::Lsm6dsox imu_drv(i2c, systick, drivers::lsm6dsox::kAddrSa0Low);
     drivers::Lis3mdl mag_drv(i2c, systick, drivers::lis3mdl::kAddrSa1Low);
     app::Node node(imu_drv, mag_drv, drdy, systick, uart, &storage, app::NodeConfig{});

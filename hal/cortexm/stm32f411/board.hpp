@@ -116,9 +116,14 @@ class Iwdg {
 /// sector 2 — the A and B slots of calib/ab_store.hpp. A write stays within one slot: it reads
 /// that slot into RAM, patches it, erases that sector only (FLASH_CR SER + SNB + STRT after the
 /// FLASH_KEYR unlock sequence) and programs it back word by word (PG, PSIZE ×32), then locks
-/// the controller again. The other sector is never touched.
+/// the controller again. The other sector is never touched. Every wait on FLASH_SR.BSY ends
+/// after kBusyTimeoutUs on the clock (the board's SysTickClock, started): write() then returns
+/// Timeout. kBusyTimeoutUs lies above the datasheet's sector-erase maximum and below the IWDG's
+/// shortest timeout (see hal/cortexm/README.md).
 class FlashStorage final : public hal::Storage {
  public:
+  static constexpr std::int64_t kBusyTimeoutUs = 2000000;
+  explicit FlashStorage(hal::Clock& clock) : clock_(clock) {}
   static constexpr std::size_t kSlot = 1024;
   static constexpr std::size_t kCapacity = 2 * kSlot;
   static constexpr std::uint32_t kFirstSector = 1;
@@ -126,6 +131,9 @@ class FlashStorage final : public hal::Storage {
   [[nodiscard]] std::size_t capacity() const override { return kCapacity; }
   hal::Status read(std::size_t offset, hal::Bytes out) override;
   hal::Status write(std::size_t offset, hal::ConstBytes data) override;
+
+ private:
+  hal::Clock& clock_;
 };
 
 }  // namespace f411

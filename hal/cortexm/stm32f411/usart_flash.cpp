@@ -50,10 +50,14 @@ hal::Status Usart1Sink::write(hal::ConstBytes data) {
 
 // --- flash sectors 1-2 -------------------------------------------------------------------
 namespace {
-bool flash_wait() {
+/// Waits until FLASH_SR.BSY clears, at most FlashStorage::kBusyTimeoutUs on `clock`: Ok, IoError
+/// (an error flag set) or Timeout (still busy: the controller never finished).
+hal::Status flash_wait(hal::Clock& clock) {
+  const std::int64_t deadline = clock.now_us() + FlashStorage::kBusyTimeoutUs;
   while (rd(flash::kSr) & flash::kSrBsy) {
+    if (clock.now_us() > deadline) return hal::Status::Timeout;
   }
-  return (rd(flash::kSr) & flash::kSrErrors) == 0;
+  return (rd(flash::kSr) & flash::kSrErrors) == 0 ? hal::Status::Ok : hal::Status::IoError;
 }
 void flash_unlock() {
   if (rd(flash::kCr) & flash::kCrLock) {
@@ -88,7 +92,10 @@ hal::Status FlashStorage::write(std::size_t offset, hal::ConstBytes data) {
   std::memcpy(image, base, kSlot);
   std::memcpy(reinterpret_cast<std::uint8_t*>(image) + offset % kSlot, data.data(), data.size());
 
-  if (!flash_wait()) wr(flash::kSr, flash::kSrErrors);  // stale error flags: clear (rc_w1)
+  // An operation still under way from before: not ours to interrupt; stale error flags: clear (rc_w1).
+  hal::Status st = flash_wait(clock_);
+  if (st == hal::Status::Timeout) return st;
+  if (st != hal::Status::Ok) wr(flash::kSr, flash::kSrErrors);
   flash_unlock();
   wr(flash::kSr, flash::kSrErrors | 1u);
   // Sector erase of this slot's sector only: SER + SNB, then STRT; the CPU stalls on flash
@@ -96,14 +103,14 @@ hal::Status FlashStorage::write(std::size_t offset, hal::ConstBytes data) {
   const std::uint32_t sector = kFirstSector + static_cast<std::uint32_t>(slot);
   wr(flash::kCr, flash::kCrPsizeX32 | flash::kCrSer | (sector << flash::kCrSnbShift));
   hal::cm::set_bits(flash::kCr, flash::kCrStrt);
-  bool ok = flash_wait();
+  st = flash_wait(clock_);
   wr(flash::kCr, flash::kCrPsizeX32 | flash::kCrPg);
   // The sectors are 16 KiB-aligned (linker script): word access is aligned.
   const auto dst = reinterpret_cast<hal::cm::Addr>(base);
-  for (std::size_t i = 0; ok && i < kSlot / 4; ++i) {
+  for (std::size_t i = 0; st == hal::Status::Ok && i < kSlot / 4; ++i) {
     if (image[i] == 0xFFFFFFFFu) continue;  // erased already
     wr(dst + 4u * i, image[i]);
-    ok = flash_wait();
+    st = flash_wait(clock_);
   }
   wr(flash::kCr, 0);
   flash_lock();
@@ -112,7 +119,7 @@ hal::Status FlashStorage::write(std::size_t offset, hal::ConstBytes data) {
   hal::cm::set_bits(flash::kAcr, 1u << 12);
   hal::cm::clear_bits(flash::kAcr, 1u << 12);
   hal::cm::set_bits(flash::kAcr, 1u << 10);
-  if (!ok) return hal::Status::IoError;
+  if (st != hal::Status::Ok) return st;
   return std::memcmp(base, image, kSlot) == 0 ? hal::Status::Ok : hal::Status::IoError;
 }
 

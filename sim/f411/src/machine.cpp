@@ -293,7 +293,7 @@ std::uint32_t Machine::read(std::uintptr_t a) {
   } else if (in(a, kFlashIf, 0x400)) {
     switch (a - kFlashIf) {
       case 0x00: v = flash_acr_; break;
-      case 0x0C: v = powered_off_ ? 0u : f_sr_ | (t_ns_ < f_busy_until_ ? (1u << 16) : 0u); break;
+      case 0x0C: v = powered_off_ ? 0u : f_sr_ | (flash_stuck_ || t_ns_ < f_busy_until_ ? (1u << 16) : 0u); break;
       case 0x10: v = f_cr_; break;
       default: violation("read of an unmodelled FLASH register");
     }

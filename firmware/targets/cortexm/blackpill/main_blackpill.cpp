@@ -25,7 +25,7 @@ int main() {
   i2c.init();
   static f411::ExtiDataReady drdy(clock);
   drdy.init();
-  static f411::FlashStorage storage;
+  static f411::FlashStorage storage(clock);
   static drivers::Lsm6dsox imu(i2c, clock, drivers::lsm6dsox::kAddrSa0Low);
   static drivers::Lis3mdl mag(i2c, clock, drivers::lis3mdl::kAddrSa1Low);
   static app::Node node(imu, mag, drdy, clock, uart, &storage, app::NodeConfig{});

@@ -67,6 +67,8 @@ class Machine {
   /// Power cut after `writes` more flash-changing steps (erase start, word program); -1: none.
   /// After it nothing changes the flash; an erase under way leaves its sector half erased.
   void cut_power_after(int steps) { power_cut_in_ = steps; }
+  /// The flash controller never finishes: FLASH_SR.BSY reads 1 while on.
+  void flash_busy_forever(bool on) { flash_stuck_ = on; }
   [[nodiscard]] bool power_cut() const { return powered_off_; }
   /// A new boot after a power cut: peripherals to reset values, flash kept.
   void power_on();
@@ -210,6 +212,7 @@ class Machine {
   std::uint32_t erases_ = 0, programs_ = 0;
   int power_cut_in_ = -1;
   bool powered_off_ = false;
+  bool flash_stuck_ = false;
   int erasing_sector_ = -1;
 
   // IWDG
