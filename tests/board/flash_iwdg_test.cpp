@@ -116,7 +116,7 @@ TEST_F(Flash, AControllerBusyForEverTimesOutAndTouchesNothing) {
 // --- IWDG ---------------------------------------------------------------------------------
 
 TEST_F(Flash, WatchdogRegistersGiveItsDocumentedTimeout) {
-  f411::Iwdg::start();
+  ASSERT_EQ(f411::Iwdg::start(), hal::Status::Ok);
   EXPECT_TRUE(m.iwdg_running());
   EXPECT_EQ(m.iwdg_pr(), f411::Iwdg::kPrescalerCode);  // taken once PVU cleared
   EXPECT_EQ(m.iwdg_rlr(), f411::Iwdg::kReload);
@@ -131,6 +131,12 @@ TEST_F(Flash, WatchdogRegistersGiveItsDocumentedTimeout) {
   EXPECT_EQ(m.iwdg_resets(), 0u);
   m.advance_ns(20000000);  // 4 s after the last kick: a hang resets the board
   EXPECT_EQ(m.iwdg_resets(), 1u);
+}
+
+TEST_F(Flash, WatchdogWhoseLsiDomainNeverTakesTheValuesIsATimeout) {
+  m.iwdg_updates_stuck(true);
+  EXPECT_EQ(f411::Iwdg::start(), hal::Status::Timeout);  // bounded: kUpdatePolls reads
+  EXPECT_TRUE(m.iwdg_running());                         // started all the same
 }
 
 }  // namespace

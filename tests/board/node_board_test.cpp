@@ -148,7 +148,7 @@ TEST(NodeOnBoardHal, RunsEndToEndAndMatchesTheSimulationHal) {
     drivers::Lsm6dsox imu_drv(i2c, systick, drivers::lsm6dsox::kAddrSa0Low);
     drivers::Lis3mdl mag_drv(i2c, systick, drivers::lis3mdl::kAddrSa1Low);
     app::Node node(imu_drv, mag_drv, drdy, systick, uart, &storage, app::NodeConfig{});
-    f411::Iwdg::start();
+    ASSERT_EQ(f411::Iwdg::start(), hal::Status::Ok);
     ASSERT_EQ(node.start(), hal::Status::Ok);
     EXPECT_TRUE(node.mag_up());
     node.set_downlink(&f411::usart1_rx());  // as main_blackpill.cpp: commands on USART1 RX

@@ -165,15 +165,16 @@ hal::Status ExtiDataReady::wait(std::uint32_t timeout_us, std::int64_t& edge_t_u
   }
 }
 
-void Iwdg::start() {
+hal::Status Iwdg::start() {
   wr(iwdg::kKr, iwdg::kKeyStart);   // starts the LSI and the counter (at the reset reload)
   wr(iwdg::kKr, iwdg::kKeyUnlock);  // PR and RLR writable
   wr(iwdg::kPr, kPrescalerCode);
   wr(iwdg::kRlr, kReload);
   // The new values cross into the LSI domain: wait (bounded) until both are taken.
-  for (std::uint32_t i = 0; i < 1000000u && (rd(iwdg::kSr) & 3u) != 0; ++i) {
-  }
+  bool taken = false;
+  for (std::uint32_t i = 0; i < kUpdatePolls && !taken; ++i) taken = (rd(iwdg::kSr) & 3u) == 0;
   wr(iwdg::kKr, iwdg::kKeyReload);
+  return taken ? hal::Status::Ok : hal::Status::Timeout;
 }
 
 void Iwdg::kick() { wr(iwdg::kKr, iwdg::kKeyReload); }

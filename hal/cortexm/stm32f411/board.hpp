@@ -107,7 +107,11 @@ class Iwdg {
   static constexpr std::uint32_t kPrescalerCode = 5;  ///< /128
   static constexpr std::uint32_t kReload = 999;
   static constexpr std::uint32_t kTimeoutMsNominal = 4000;  ///< 128 / 32 kHz · (999 + 1)
-  static void start();
+  static constexpr std::uint32_t kUpdatePolls = 1000000;    ///< IWDG_SR reads before start() gives up
+  /// Starts the watchdog and sets PR/RLR; Timeout when IWDG_SR still shows PVU/RVU after
+  /// kUpdatePolls reads (the LSI domain never took the values: the counter runs at its reset
+  /// reload, a much shorter timeout). It runs either way: once started it cannot be stopped.
+  [[nodiscard]] static hal::Status start();
   static void kick();
 };
 

@@ -318,7 +318,7 @@ std::uint32_t Machine::read(std::uintptr_t a) {
     switch (a - kIwdg) {
       case 0x04: v = iwdg_pr_; break;
       case 0x08: v = iwdg_rlr_; break;
-      case 0x0C: v = (t_ns_ < iwdg_pvu_until_ ? 1u : 0u) | (t_ns_ < iwdg_rvu_until_ ? 2u : 0u); break;
+      case 0x0C: v = iwdg_stuck_ ? 3u : (t_ns_ < iwdg_pvu_until_ ? 1u : 0u) | (t_ns_ < iwdg_rvu_until_ ? 2u : 0u); break;
       default: v = 0;  // KR reads 0
     }
   } else if (a == kStCsr) {

@@ -32,7 +32,9 @@ int main() {
 
   // The watchdog (f411::Iwdg: 4 s nominal, 2.7 s at the fastest LSI) from here on: start-up
   // and every sample kick it; a hang anywhere resets the board.
-  f411::Iwdg::start();
+  // Its prescaler and reload not taken (the LSI domain never answered): the board would reset
+  // at the reset reload's much shorter timeout in the middle of the start-up; reset now.
+  if (f411::Iwdg::start() != hal::Status::Ok) marg_board_fault(0x120);
   // No accelerometer/gyro: try again every second (a loose connector, a board powered late).
   // Settings the filter cannot run are not retried: no stream at all rather than one that
   // says "not initialised" forever (the build's NodeConfig{} is runnable; node tests check it),

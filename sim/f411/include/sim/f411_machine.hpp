@@ -69,6 +69,8 @@ class Machine {
   void cut_power_after(int steps) { power_cut_in_ = steps; }
   /// The flash controller never finishes: FLASH_SR.BSY reads 1 while on.
   void flash_busy_forever(bool on) { flash_stuck_ = on; }
+  /// The IWDG's LSI domain never takes new values: IWDG_SR PVU and RVU read 1 while on.
+  void iwdg_updates_stuck(bool on) { iwdg_stuck_ = on; }
   [[nodiscard]] bool power_cut() const { return powered_off_; }
   /// A new boot after a power cut: peripherals to reset values, flash kept.
   void power_on();
@@ -213,6 +215,7 @@ class Machine {
   int power_cut_in_ = -1;
   bool powered_off_ = false;
   bool flash_stuck_ = false;
+  bool iwdg_stuck_ = false;
   int erasing_sector_ = -1;
 
   // IWDG
