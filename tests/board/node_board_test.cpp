@@ -234,7 +234,7 @@ TEST(NodeOnBoardHal, RunsEndToEndAndMatchesTheSimulationHal) {
   std::printf("board HAL vs sim HAL (started %lld us later): %d frames, max angle difference %.4f deg\n",
               static_cast<long long>(phase_us), compared, max_deg);
   // Not bit-identical: the same IMU samples, but the LIS3MDL converts in the phase of its own
-  // ODR write and the board reads it ~0.4 ms after the edge over the 400 kHz bus, so some
+  // ODR write and the board reads it later after the edge, over the 400 kHz bus, so some
   // magnetometer readings are another conversion, with its own noise. (The difference does
   // not shrink with a third of the rotation rate: it is that noise, not the turn.)
   EXPECT_LT(max_deg, 0.75);

@@ -20,7 +20,7 @@ constexpr std::uint32_t kApb1Hz = 48000000u;    ///< APB1 ≤ 50 MHz: /2
 constexpr std::uint32_t kApb2Hz = 96000000u;
 
 /// Register reads board_init allows each wait (flash latency taken, PLL locked, clock
-/// switched): at least 6.25 ms at the 16 MHz HSI it runs on, one read a cycle at the most.
+/// switched), on the HSI it runs on; hal/cortexm/README.md gives the time that bounds.
 constexpr std::uint32_t kClockPolls = 100000;
 /// Clock tree (PLL from HSI, 3 flash wait states), GPIO clocks, pins of I2C1/USART1/EXTI.
 /// Timeout when one of its waits does not end within kClockPolls reads (a PLL that does not
