@@ -177,8 +177,8 @@ TEST(AccSixPose, TheWorkspaceNeedsNoInitialisation) {
   const calib::V3 faces[7] = {{{1, 0, 0}}, {{-1, 0, 0}}, {{0, 1, 0}}, {{0, -1, 0}}, {{0, 0, 1}}, {{0, 0, -1}}, {{1, 1, 1}}};
   for (const calib::V3& f : faces) hold(cal, t, f, off, scale, rng);
   calib::AccFitWork w1, w2;
-  std::memset(&w1, 0xff, sizeof w1);
-  std::memset(&w2, 0x00, sizeof w2);
+  std::memset(static_cast<void*>(&w1), 0xff, sizeof w1);
+  std::memset(static_cast<void*>(&w2), 0x00, sizeof w2);
   const calib::AccResult a = cal.fit(w1), b = cal.fit(w2), c = cal.fit();
   ASSERT_TRUE(a.ok()) << calib::to_string(a.refusal);
   for (const calib::AccResult* r : {&b, &c}) {

@@ -184,12 +184,70 @@ TEST(MagFit, TheWorkspaceNeedsNoInitialisationAndIsReusable) {
       cal.add(distort(m, e));
     }
     calib::MagFitWork w1, w2;
-    std::memset(&w1, 0xff, sizeof w1);  // NaNs everywhere
-    std::memset(&w2, 0x00, sizeof w2);
+    std::memset(static_cast<void*>(&w1), 0xff, sizeof w1);  // NaNs everywhere
+    std::memset(static_cast<void*>(&w2), 0x00, sizeof w2);
     const calib::MagResult a = cal.fit(w1), b = cal.fit(w2), c = cal.fit(w1), d = cal.fit();
     expect_same(a, b);
     expect_same(a, c);
     expect_same(a, d);
     EXPECT_GT(a.points, 40u) << variant;
+  }
+}
+
+// The node runs the fit in slices (fit_begin, then fit_step once per sample): the result is
+// the one-shot fit's, bit for bit, whatever the slices' budget, on streams that take every
+// path (outlier pass, whole-stream sums accepted and not, refusals before and after the solve).
+TEST(MagFit, TheFitInSlicesEqualsTheOneShotFitBitForBit) {
+  const Errors e = issue_errors();
+  for (int variant = 0; variant < 5; ++variant) {
+    calib::MagCalibrator cal;
+    const int n = variant == 1 ? 300 : (variant == 3 ? 30 : 3000);
+    feed(cal, e, n, variant == 2 ? 2.0 : 0.3, 70 + variant, variant == 4);
+    std::mt19937 rng(8);
+    for (int k = 0; variant == 0 && k < 30; ++k) {  // disturbed samples: the outlier pass runs
+      calib::V3 m = random_rot(rng).to_sensor(kField);
+      m[0] += 30.0f;
+      cal.add(distort(m, e));
+    }
+    const calib::MagResult one = cal.fit();
+    for (const std::uint32_t budget : {1u, 7u, 150u, 1000u}) {
+      calib::MagFitWork w;
+      std::memset(static_cast<void*>(&w), 0xff, sizeof w);
+      cal.fit_begin(w);
+      int calls = 1;
+      while (!cal.fit_step(w, budget)) ++calls;
+      expect_same(one, w.r);
+      EXPECT_TRUE(calib::MagCalibrator::fit_done(w));
+      EXPECT_TRUE(cal.fit_step(w, budget)) << "a finished fit stays finished";
+      if (budget == 1 && variant < 3) {
+        EXPECT_GT(calls, 500) << "one item per call: the fit is many items";
+      }
+    }
+    if (variant == 3) {
+      EXPECT_EQ(one.refusal, calib::MagRefusal::TooFewPoints);
+    }
+    if (variant == 4) {
+      EXPECT_EQ(one.refusal, calib::MagRefusal::UnderCovered);
+    }
+    if (variant == 0) {
+      EXPECT_GT(one.outliers, 0u);
+    }
+  }
+}
+
+// SphereBins::cap() is a table (the trigonometry of 480 bin centres was most of a coverage
+// check on an M0): it must hold what the centres give, and each cap must be a real one.
+TEST(SphereBins, CapTableIsTheCentresWithin45Degrees) {
+  for (int d = 0; d < calib::kDirections; ++d) {
+    std::uint32_t table[3], computed[3];
+    calib::SphereBins::cap(d, table);
+    calib::SphereBins::cap_from_centres(d, computed);
+    calib::BinSet set;
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_EQ(table[i], computed[i]) << "direction " << d << " word " << i;
+      set.w[i] = table[i];
+    }
+    EXPECT_GE(set.count(), 10) << d;
+    EXPECT_LE(set.count(), 14) << d;
   }
 }

@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "linalg.hpp"
+#include "calib/linalg.hpp"
 
 namespace calib {
 namespace {

@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "linalg.hpp"
+#include "calib/linalg.hpp"
 
 namespace calib {
 namespace {
@@ -324,65 +324,14 @@ void MagCalibrator::recentre() {
 
 namespace {
 
-// An ellipsoid in the original units: |S (m − h)| = B, det S = 1.
-struct Quad {
-  double h[3] = {0, 0, 0}, S[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}, B = 0.0;
-  float condition = 0.0f, axis_ratio = 0.0f;
-};
+using Quad = MagQuad;
 
-// Solves the normal equations N p = rhs of x = (m − c)/ρ: N is w.n (packed lower triangle,
-// factored in place), rhs w.rhs.
-MagRefusal solve(MagFitWork& wk, const double (&c)[3], double rho, float max_condition, Quad& q) {
-  {
-    double w[9];
-    for (int i = 0; i < 9; ++i)
-      for (int j = 0; j <= i; ++j) wk.t[i][j] = wk.t[j][i] = wk.n[detail::tri(i, j)];
-    detail::jacobi_eigen<9>(wk.t, w, nullptr);
-    double lo = w[0], hi = w[0];
-    for (double x : w) {
-      lo = x < lo ? x : lo;
-      hi = x > hi ? x : hi;
-    }
-    q.condition = lo > 0.0 ? static_cast<float>(hi / lo) : 3.4e38f;
-  }
-  double p[9];
-  if (!(q.condition <= max_condition) || !detail::cholesky_solve_packed<9>(wk.n, wk.rhs, p))
-    return MagRefusal::IllConditioned;
-  const double M[3][3] = {{p[0], p[3], p[4]}, {p[3], p[1], p[5]}, {p[4], p[5], p[2]}};
-  const double v[3] = {p[6], p[7], p[8]};
-  double Mc[3][3], lam[3], R[3][3];
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) Mc[i][j] = M[i][j];
-  detail::jacobi_eigen<3>(Mc, lam, R);
-  if (!(lam[0] > 0.0 && lam[1] > 0.0 && lam[2] > 0.0)) return MagRefusal::NotEllipsoid;
-  double hc[3] = {};  // centre h' = −M⁻¹ v
-  for (int k = 0; k < 3; ++k) {
-    const double proj = (R[0][k] * v[0] + R[1][k] * v[1] + R[2][k] * v[2]) / lam[k];
-    for (int i = 0; i < 3; ++i) hc[i] -= R[i][k] * proj;
-  }
-  double g = 1.0;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) g += hc[i] * M[i][j] * hc[j];
-  if (!(g > 0.0)) return MagRefusal::NotEllipsoid;
-  double la[3], lmin = 1e300, lmax = 0.0, det = 1.0;  // A = M/g = S²/B², det S = 1
-  for (int k = 0; k < 3; ++k) {
-    la[k] = lam[k] / g;
-    lmin = la[k] < lmin ? la[k] : lmin;
-    lmax = la[k] > lmax ? la[k] : lmax;
-    det *= la[k];
-  }
-  q.axis_ratio = static_cast<float>(std::sqrt(lmax / lmin));
-  const double Bs = std::pow(det, -1.0 / 6.0);
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) {
-      double s = 0.0;
-      for (int k = 0; k < 3; ++k) s += R[i][k] * std::sqrt(la[k]) * R[j][k];
-      q.S[i][j] = Bs * s;
-    }
-  for (int i = 0; i < 3; ++i) q.h[i] = c[i] + rho * hc[i];
-  q.B = Bs * rho;
-  return MagRefusal::None;
-}
+enum Stage : std::uint8_t {
+  kBegin, kBefore, kRho, kPassZero, kPassRows,
+  kSolveCopy, kSolveJacobi, kSolveCond, kSolveChol, kSolve3Start, kSolve3Jacobi, kSolveFinish,
+  kResid, kSortAbs, kDrop, kSums, kSumsCompare, kSumsResid,
+  kReport, kAfter, kAfterTotals, kDipSort, kDipDev, kDipSort2, kDipSpread, kChecks, kDone,
+};
 
 float residual(const Quad& q, const float* m) {
   double t[3];
@@ -393,190 +342,458 @@ float residual(const Quad& q, const float* m) {
   return static_cast<float>(std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]) - q.B);
 }
 
+// One insertion of an insertion sort (t[0..i) sorted before, t[0..i] after): the sorts of
+// detail::median_in_place, one element per item.
+void insert_one(float* t, int i) {
+  const float v = t[i];
+  int j = i - 1;
+  while (j >= 0 && t[j] > v) {
+    t[j + 1] = t[j];
+    --j;
+  }
+  t[j + 1] = v;
+}
+
+// The median of sorted t[0..n) as detail::median_in_place gives it.
+float sorted_median(const float* t, int n) {
+  if (n <= 0 || n > kN) return 0.0f;
+  return (n % 2 == 1) ? t[n / 2] : 0.5f * (t[n / 2 - 1] + t[n / 2]);
+}
+
+// The 3×3 quadric part of a solution p: M = [[p0 p3 p4] [p3 p1 p5] [p4 p5 p2]].
+void quadric(const double (&p)[9], double (&M)[3][3]) {
+  const double m[3][3] = {{p[0], p[3], p[4]}, {p[3], p[1], p[5]}, {p[4], p[5], p[2]}};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) M[i][j] = m[i][j];
+}
+
 }  // namespace
 
-MagResult MagCalibrator::fit(MagFitWork& wk) const {
-  MagResult r;
-  std::uint8_t* const idx = wk.idx;
-  int n = 0;
-  for (int i = 0; i < kN; ++i)
-    if (bins_.has(i)) idx[n++] = static_cast<std::uint8_t>(i);
-  r.points = static_cast<std::uint16_t>(n);
-  r.coverage = bins_.coverage();
-  r.missing = bins_.missing(s_.min_cap_share);
+// The fit as a sequence of items, each bounded (at most kMaxFitItem units): the stages of the
+// one-shot algorithm (raw norms → scale → normal rows → condition (Jacobi) → Cholesky → 3×3
+// eigen-decomposition → residuals → robust sigma → outlier pass → whole-stream sums → the
+// calibrated points → dip medians → checks), every loop variable in the workspace. The
+// operations and their order are those of the loop-form fit, so the result does not depend on
+// how the items are spread over calls.
+void MagCalibrator::fit_begin(MagFitWork& w) const { w.stage = kBegin; }
+
+bool MagCalibrator::fit_done(const MagFitWork& w) { return w.stage == kDone; }
+
+bool MagCalibrator::fit_step(MagFitWork& w, std::uint32_t budget) const {
+  std::uint32_t spent = 0;
+  while (w.stage != kDone) {
+    spent += fit_item(w);
+    if (spent >= budget) break;
+  }
+  return w.stage == kDone;
+}
+
+MagResult MagCalibrator::fit(MagFitWork& w) const {
+  fit_begin(w);
+  while (!fit_step(w, 0xFFFFFFFFu)) {
+  }
+  return w.r;
+}
+
+// A solve (of w.q for the binned points, w.qs for the sums) is over with `why`.
+void MagCalibrator::fit_solved(MagFitWork& w, MagRefusal why) const {
+  MagResult& r = w.r;
+  if (w.solving == 0) {
+    r.condition = w.q.condition;
+    if (why != MagRefusal::None) {
+      if (r.refusal == MagRefusal::None) r.refusal = why;
+      r.refusals |= 1u << static_cast<unsigned>(why);
+      w.stage = kDone;
+      return;
+    }
+    w.k = 0;
+    w.na = 0;
+    w.stage = kResid;
+  } else if (why == MagRefusal::None) {
+    w.k = 0;
+    w.s1 = w.s2 = 0.0;
+    w.stage = kSumsCompare;
+  } else {
+    w.stage = kReport;
+  }
+}
+
+std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
+  MagResult& r = w.r;
+  const int n = w.n_pts;
   auto refuse = [&r](MagRefusal why) {
     if (r.refusal == MagRefusal::None) r.refusal = why;
     r.refusals |= 1u << static_cast<unsigned>(why);
   };
-  r.refusal = MagRefusal::None;
-  if (n < s_.min_points || n < 12) {
-    refuse(MagRefusal::TooFewPoints);
-    if (r.coverage < s_.min_coverage || r.missing != 0) refuse(MagRefusal::UnderCovered);
-    return r;
-  }
-
-  // Before: the raw norms (a sphere about zero).
-  {
-    double s1 = 0.0, s2 = 0.0;
-    for (int k = 0; k < n; ++k) {
-      const double v = static_cast<double>(norm3(pts_[idx[k]].m));
-      s1 += v;
-      s2 += v * v;
-    }
-    const double mean = s1 / n, var = s2 / n - mean * mean;
-    r.residual_before_uT = static_cast<float>(std::sqrt(var > 0.0 ? var : 0.0));
-    r.spread_before = mean > 0.0 ? static_cast<float>(std::sqrt(var > 0.0 ? var : 0.0) / mean) : 0.0f;
-  }
-
-  // Binned fit in centred, scaled coordinates x = (m − c)/ρ, with one outlier pass.
   const double c[3] = {static_cast<double>(centre_[0]), static_cast<double>(centre_[1]),
                        static_cast<double>(centre_[2])};
-  double rho2 = 0.0;
-  for (int k = 0; k < n; ++k)
-    for (int i = 0; i < 3; ++i) {
-      const double d = static_cast<double>(pts_[idx[k]].m[i]) - c[i];
-      rho2 += d * d;
+  switch (w.stage) {
+    case kBegin: {
+      r = MagResult{};
+      int m = 0;
+      for (int i = 0; i < kN; ++i)
+        if (bins_.has(i)) w.idx[m++] = static_cast<std::uint8_t>(i);
+      w.n_pts = static_cast<std::int16_t>(m);
+      r.points = static_cast<std::uint16_t>(m);
+      r.coverage = bins_.coverage();
+      r.missing = bins_.missing(s_.min_cap_share);
+      r.refusal = MagRefusal::None;
+      if (m < s_.min_points || m < 12) {
+        refuse(MagRefusal::TooFewPoints);
+        if (r.coverage < s_.min_coverage || r.missing != 0) refuse(MagRefusal::UnderCovered);
+        w.stage = kDone;
+        return 30;
+      }
+      w.s1 = w.s2 = 0.0;
+      w.k = 0;
+      w.stage = kBefore;
+      return 30;
     }
-  const double rho = std::sqrt(rho2 / n);
-  if (!(rho > 0.1)) {
-    refuse(MagRefusal::IllConditioned);
-    return r;
-  }
-  std::uint8_t* const inlier = wk.inlier;
-  for (int k = 0; k < n; ++k) inlier[k] = 1;
-  Quad q;
-  float* const e = wk.e;
-  int used = n;
-  for (int pass = 0; pass < 2; ++pass) {
-    double* const N = wk.n;
-    double* const rhs = wk.rhs;
-    for (double& x : wk.n) x = 0.0;
-    for (double& x : wk.rhs) x = 0.0;
-    for (int k = 0; k < n; ++k) {
-      if (!inlier[k]) continue;
-      const float* m = pts_[idx[k]].m;
-      const double x = (static_cast<double>(m[0]) - c[0]) / rho, y = (static_cast<double>(m[1]) - c[1]) / rho,
-                   z = (static_cast<double>(m[2]) - c[2]) / rho;
-      const double phi[9] = {x * x, y * y, z * z, 2 * x * y, 2 * x * z, 2 * y * z, 2 * x, 2 * y, 2 * z};
+    case kBefore: {  // the raw norms (a sphere about zero)
+      if (w.k < n) {
+        const double v = static_cast<double>(norm3(pts_[w.idx[w.k]].m));
+        w.s1 += v;
+        w.s2 += v * v;
+        ++w.k;
+        return 8;
+      }
+      const double mean = w.s1 / n, var = w.s2 / n - mean * mean;
+      r.residual_before_uT = static_cast<float>(std::sqrt(var > 0.0 ? var : 0.0));
+      r.spread_before = mean > 0.0 ? static_cast<float>(std::sqrt(var > 0.0 ? var : 0.0) / mean) : 0.0f;
+      w.rho = 0.0;
+      w.k = 0;
+      w.stage = kRho;
+      return 5;
+    }
+    case kRho: {  // the scale of x = (m − c)/ρ
+      if (w.k < n) {
+        for (int i = 0; i < 3; ++i) {
+          const double d = static_cast<double>(pts_[w.idx[w.k]].m[i]) - c[i];
+          w.rho += d * d;
+        }
+        ++w.k;
+        return 8;
+      }
+      w.rho = std::sqrt(w.rho / n);
+      if (!(w.rho > 0.1)) {
+        refuse(MagRefusal::IllConditioned);
+        w.stage = kDone;
+        return 5;
+      }
+      for (int k = 0; k < n; ++k) w.inlier[k] = 1;
+      w.q = Quad{};
+      w.used = static_cast<std::int16_t>(n);
+      w.pass = 0;
+      w.stage = kPassZero;
+      return 10;
+    }
+    case kPassZero:
+      for (double& x : w.n) x = 0.0;
+      for (double& x : w.rhs) x = 0.0;
+      w.k = 0;
+      w.stage = kPassRows;
+      return 10;
+    case kPassRows: {  // one point's row of the normal equations
+      if (w.k < n) {
+        const int k = w.k++;
+        if (!w.inlier[k]) return 1;
+        const float* m = pts_[w.idx[k]].m;
+        const double x = (static_cast<double>(m[0]) - c[0]) / w.rho, y = (static_cast<double>(m[1]) - c[1]) / w.rho,
+                     z = (static_cast<double>(m[2]) - c[2]) / w.rho;
+        const double phi[9] = {x * x, y * y, z * z, 2 * x * y, 2 * x * z, 2 * y * z, 2 * x, 2 * y, 2 * z};
+        for (int i = 0; i < 9; ++i) {
+          w.rhs[i] += phi[i];
+          for (int j = i; j < 9; ++j) w.n[detail::tri(j, i)] += phi[i] * phi[j];
+        }
+        return 120;
+      }
+      w.solving = 0;
+      w.stage = kSolveCopy;
+      return 1;
+    }
+    // --- a solve of the normal equations N p = rhs of x = (m − c)/ρ (N packed, factored in place)
+    case kSolveCopy:
+      for (int i = 0; i < 9; ++i)
+        for (int j = 0; j <= i; ++j) w.t[i][j] = w.t[j][i] = w.n[detail::tri(i, j)];
+      detail::jacobi_start<9>(w.jac, nullptr);
+      w.stage = kSolveJacobi;
+      return 20;
+    case kSolveJacobi: {
+      const bool testing = w.jac.testing;
+      if (detail::jacobi_step<9>(w.jac, w.t, nullptr)) w.stage = kSolveCond;
+      return testing ? 60 : 110;
+    }
+    case kSolveCond: {
+      Quad& q = w.solving == 0 ? w.q : w.qs;
+      double lo = w.t[0][0], hi = w.t[0][0];
       for (int i = 0; i < 9; ++i) {
-        rhs[i] += phi[i];
-        for (int j = i; j < 9; ++j) N[detail::tri(j, i)] += phi[i] * phi[j];
+        const double x = w.t[i][i];
+        lo = x < lo ? x : lo;
+        hi = x > hi ? x : hi;
       }
-    }
-    const MagRefusal why = solve(wk, c, rho, s_.max_condition, q);
-    r.condition = q.condition;
-    if (why != MagRefusal::None) {
-      refuse(why);
-      return r;
-    }
-    float* const abs_e = wk.s;
-    int na = 0;
-    for (int k = 0; k < n; ++k) {
-      e[k] = residual(q, pts_[idx[k]].m);
-      if (inlier[k]) abs_e[na++] = std::fabs(e[k]);
-    }
-    if (pass == 1) break;
-    const float sigma = 1.4826f * detail::median_in_place<kN>(abs_e, na);
-    float lim = s_.outlier_sigmas * sigma;
-    const float floor = 0.005f * static_cast<float>(q.B);
-    lim = lim > floor ? lim : floor;
-    int drop = 0;
-    for (int k = 0; k < n; ++k)
-      if (std::fabs(e[k]) > lim) ++drop;
-    if (drop == 0 || n - drop < s_.min_points || drop * 4 > n) break;
-    for (int k = 0; k < n; ++k) inlier[k] = std::fabs(e[k]) <= lim ? 1 : 0;
-    used = n - drop;
-  }
-
-  // The whole-stream sums, when they agree with the binned inliers.
-  r.sum_samples = sum_n_;
-  if (sum_n_ >= static_cast<std::uint32_t>(10 * s_.min_points)) {
-    int k = 0;
-    for (int i = 0; i < 9; ++i) {
-      wk.rhs[i] = sb_[i];
-      for (int j = i; j < 9; ++j) wk.n[detail::tri(j, i)] = sn_[k++];
-    }
-    const double oc[3] = {static_cast<double>(o_[0]), static_cast<double>(o_[1]), static_cast<double>(o_[2])};
-    Quad qs;
-    if (solve(wk, oc, static_cast<double>(rho_), s_.max_condition, qs) == MagRefusal::None) {
-      double sb = 0.0, ss = 0.0;
-      for (int j = 0; j < n; ++j) {
-        if (!inlier[j]) continue;
-        const double eb = static_cast<double>(e[j]), es = static_cast<double>(residual(qs, pts_[idx[j]].m));
-        sb += eb * eb;
-        ss += es * es;
+      q.condition = lo > 0.0 ? static_cast<float>(hi / lo) : 3.4e38f;
+      if (!(q.condition <= s_.max_condition)) {
+        fit_solved(w, MagRefusal::IllConditioned);
+        return 5;
       }
-      const double rb = std::sqrt(sb / used), rs = std::sqrt(ss / used);
-      if (rs <= 1.5 * rb + 0.2) {
-        q = qs;
-        r.from_sums = true;
-        for (int j = 0; j < n; ++j) e[j] = residual(q, pts_[idx[j]].m);
+      detail::cholesky_start(w.chol);
+      w.stage = kSolveChol;
+      return 5;
+    }
+    case kSolveChol: {
+      const int st = w.chol.stage, j = w.chol.j;
+      if (detail::cholesky_step<9>(w.chol, w.n, w.rhs, w.p)) {
+        if (w.chol.stage != 4) fit_solved(w, MagRefusal::IllConditioned);
+        else w.stage = kSolve3Start;
       }
+      return st == 1 ? static_cast<std::uint32_t>(2 * (j + (8 - j) * (j + 1)) + 10) : 90u;
     }
-  }
-
-  r.points = static_cast<std::uint16_t>(used);
-  r.outliers = static_cast<std::uint16_t>(n - used);
-  r.axis_ratio = q.axis_ratio;
-  for (int i = 0; i < 3; ++i) {
-    r.hard_iron_uT[i] = static_cast<float>(q.h[i]);
-    for (int j = 0; j < 3; ++j) r.soft_iron[3 * i + j] = static_cast<float>(q.S[i][j]);
-  }
-  r.field_uT = static_cast<float>(q.B);
-
-  // After: calibrated norms, coverage in the calibrated frame, dip.
-  BinSet cov;
-  double s1 = 0.0, s2 = 0.0, se = 0.0;
-  float* const dips = wk.s;
-  int nd = 0;
-  for (int k = 0; k < n; ++k) {
-    if (!inlier[k]) continue;
-    const Point& pt = pts_[idx[k]];
-    V3 qv;
-    for (int i = 0; i < 3; ++i) {
-      double t = 0.0;
-      for (int j = 0; j < 3; ++j) t += q.S[i][j] * (static_cast<double>(pt.m[j]) - q.h[j]);
-      qv[i] = static_cast<float>(t);
-    }
-    const float qn = norm3(qv.v);
-    cov.set(SphereBins::bin(qv));
-    s1 += static_cast<double>(qn);
-    s2 += static_cast<double>(qn) * static_cast<double>(qn);
-    se += static_cast<double>(e[k]) * static_cast<double>(e[k]);
-    if (pt.has_acc != 0 && qn > 0.0f) {
-      const float a[3] = {pt.a[0] / 16384.0f, pt.a[1] / 16384.0f, pt.a[2] / 16384.0f};
-      const float an = norm3(a);
-      float sd = -(qv[0] * a[0] + qv[1] * a[1] + qv[2] * a[2]) / (qn * an);
-      sd = sd > 1.0f ? 1.0f : (sd < -1.0f ? -1.0f : sd);
-      dips[nd++] = std::asin(sd) * kRadToDeg;
-    }
-  }
-  const double mean = s1 / used, var = s2 / used - mean * mean;
-  r.spread_after = mean > 0.0 ? static_cast<float>(std::sqrt(var > 0.0 ? var : 0.0) / mean) : 0.0f;
-  r.residual_after_uT = static_cast<float>(std::sqrt(se / used));
-  r.coverage = cov.coverage();
-  r.missing = cov.missing(s_.min_cap_share);
-  if (nd > 0) {
-    r.dip_points = static_cast<std::uint16_t>(nd);
-    r.dip_deg = detail::median_in_place<kN>(dips, nd);  // sorts the dips: their spread below
-    for (int k = 0; k < nd; ++k) dips[k] = std::fabs(dips[k] - r.dip_deg);  // is order-free
-    r.dip_spread_deg = 1.4826f * detail::median_in_place<kN>(dips, nd);
-  }
-
-  if (r.coverage < s_.min_coverage || r.missing != 0) refuse(MagRefusal::UnderCovered);
-  if (r.axis_ratio > s_.max_axis_ratio) refuse(MagRefusal::SoftIronTooStrong);
-  if (!(r.field_uT >= s_.min_field_uT && r.field_uT <= s_.max_field_uT)) refuse(MagRefusal::FieldImplausible);
-  if (norm3(r.hard_iron_uT.v) > s_.max_hard_iron_uT) refuse(MagRefusal::HardIronTooLarge);
-  if (!(r.residual_after_uT <= s_.max_residual_rel * r.field_uT)) refuse(MagRefusal::ResidualTooLarge);
-  // The first failed check in the order of the enum is the one to tell the user.
-  if (r.refusals != 0) {
-    for (unsigned k = 1; k < 16; ++k)
-      if ((r.refusals >> k) & 1u) {
-        r.refusal = static_cast<MagRefusal>(k);
-        break;
+    case kSolve3Start:
+      quadric(w.p, w.m3);
+      detail::jacobi_start<3>(w.jac, w.rot);
+      w.stage = kSolve3Jacobi;
+      return 10;
+    case kSolve3Jacobi: {
+      const bool testing = w.jac.testing;
+      if (detail::jacobi_step<3>(w.jac, w.m3, w.rot)) {
+        for (int i = 0; i < 3; ++i) w.lam[i] = w.m3[i][i];
+        w.stage = kSolveFinish;
       }
+      return testing ? 10 : 40;
+    }
+    case kSolveFinish: {
+      Quad& q = w.solving == 0 ? w.q : w.qs;
+      const double cs[3] = {static_cast<double>(o_[0]), static_cast<double>(o_[1]), static_cast<double>(o_[2])};
+      const double* const cc = w.solving == 0 ? c : cs;
+      const double rho = w.solving == 0 ? w.rho : static_cast<double>(rho_);
+      const double(&lam)[3] = w.lam;
+      const double(&R)[3][3] = w.rot;
+      double M[3][3];
+      quadric(w.p, M);
+      const double v[3] = {w.p[6], w.p[7], w.p[8]};
+      if (!(lam[0] > 0.0 && lam[1] > 0.0 && lam[2] > 0.0)) {
+        fit_solved(w, MagRefusal::NotEllipsoid);
+        return 10;
+      }
+      double hc[3] = {};  // centre h' = −M⁻¹ v
+      for (int k = 0; k < 3; ++k) {
+        const double proj = (R[0][k] * v[0] + R[1][k] * v[1] + R[2][k] * v[2]) / lam[k];
+        for (int i = 0; i < 3; ++i) hc[i] -= R[i][k] * proj;
+      }
+      double g = 1.0;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) g += hc[i] * M[i][j] * hc[j];
+      if (!(g > 0.0)) {
+        fit_solved(w, MagRefusal::NotEllipsoid);
+        return 50;
+      }
+      double la[3], lmin = 1e300, lmax = 0.0, det = 1.0;  // A = M/g = S²/B², det S = 1
+      for (int k = 0; k < 3; ++k) {
+        la[k] = lam[k] / g;
+        lmin = la[k] < lmin ? la[k] : lmin;
+        lmax = la[k] > lmax ? la[k] : lmax;
+        det *= la[k];
+      }
+      q.axis_ratio = static_cast<float>(std::sqrt(lmax / lmin));
+      const double Bs = std::pow(det, -1.0 / 6.0);
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+          double s = 0.0;
+          for (int k = 0; k < 3; ++k) s += R[i][k] * std::sqrt(la[k]) * R[j][k];
+          q.S[i][j] = Bs * s;
+        }
+      for (int i = 0; i < 3; ++i) q.h[i] = cc[i] + rho * hc[i];
+      q.B = Bs * rho;
+      fit_solved(w, MagRefusal::None);
+      return 150;
+    }
+    // --- the binned passes: residuals, robust sigma, outliers
+    case kResid:
+      if (w.k < n) {
+        const int k = w.k++;
+        w.e[k] = residual(w.q, pts_[w.idx[k]].m);
+        if (w.inlier[k]) w.s[w.na++] = std::fabs(w.e[k]);
+        return 30;
+      }
+      if (w.pass == 1) {
+        w.stage = kSums;
+        return 1;
+      }
+      w.k = 1;
+      w.stage = kSortAbs;
+      return 1;
+    case kSortAbs:
+      if (w.k < w.na) {
+        insert_one(w.s, w.k);
+        const int i = w.k++;
+        return static_cast<std::uint32_t>(i / 2 + 2);
+      }
+      w.stage = kDrop;
+      return 1;
+    case kDrop: {
+      const float sigma = 1.4826f * sorted_median(w.s, w.na);
+      float lim = s_.outlier_sigmas * sigma;
+      const float floor = 0.005f * static_cast<float>(w.q.B);
+      lim = lim > floor ? lim : floor;
+      int drop = 0;
+      for (int k = 0; k < n; ++k)
+        if (std::fabs(w.e[k]) > lim) ++drop;
+      if (drop == 0 || n - drop < s_.min_points || drop * 4 > n) {
+        w.stage = kSums;
+        return 30;
+      }
+      for (int k = 0; k < n; ++k) w.inlier[k] = std::fabs(w.e[k]) <= lim ? 1 : 0;
+      w.used = static_cast<std::int16_t>(n - drop);
+      w.pass = 1;
+      w.stage = kPassZero;
+      return 40;
+    }
+    // --- the whole-stream sums, when they agree with the binned inliers
+    case kSums:
+      r.sum_samples = sum_n_;
+      if (sum_n_ >= static_cast<std::uint32_t>(10 * s_.min_points)) {
+        int k = 0;
+        for (int i = 0; i < 9; ++i) {
+          w.rhs[i] = sb_[i];
+          for (int j = i; j < 9; ++j) w.n[detail::tri(j, i)] = sn_[k++];
+        }
+        w.qs = Quad{};
+        w.solving = 1;
+        w.stage = kSolveCopy;
+      } else {
+        w.stage = kReport;
+      }
+      return 20;
+    case kSumsCompare:
+      if (w.k < n) {
+        const int j = w.k++;
+        if (!w.inlier[j]) return 1;
+        const double eb = static_cast<double>(w.e[j]), es = static_cast<double>(residual(w.qs, pts_[w.idx[j]].m));
+        w.s1 += eb * eb;
+        w.s2 += es * es;
+        return 30;
+      } else {
+        const double rb = std::sqrt(w.s1 / w.used), rs = std::sqrt(w.s2 / w.used);
+        if (rs <= 1.5 * rb + 0.2) {
+          w.q = w.qs;
+          r.from_sums = true;
+          w.k = 0;
+          w.stage = kSumsResid;
+        } else {
+          w.stage = kReport;
+        }
+        return 10;
+      }
+    case kSumsResid:
+      if (w.k < n) {
+        const int j = w.k++;
+        w.e[j] = residual(w.q, pts_[w.idx[j]].m);
+        return 30;
+      }
+      w.stage = kReport;
+      return 1;
+    // --- after: calibrated norms, coverage in the calibrated frame, dip
+    case kReport: {
+      const Quad& q = w.q;
+      r.points = static_cast<std::uint16_t>(w.used);
+      r.outliers = static_cast<std::uint16_t>(n - w.used);
+      r.axis_ratio = q.axis_ratio;
+      for (int i = 0; i < 3; ++i) {
+        r.hard_iron_uT[i] = static_cast<float>(q.h[i]);
+        for (int j = 0; j < 3; ++j) r.soft_iron[3 * i + j] = static_cast<float>(q.S[i][j]);
+      }
+      r.field_uT = static_cast<float>(q.B);
+      w.cov = BinSet{};
+      w.s1 = w.s2 = w.se = 0.0;
+      w.nd = 0;
+      w.k = 0;
+      w.stage = kAfter;
+      return 20;
+    }
+    case kAfter: {
+      if (w.k < n) {
+        const int k = w.k++;
+        if (!w.inlier[k]) return 1;
+        const Quad& q = w.q;
+        const Point& pt = pts_[w.idx[k]];
+        V3 qv;
+        for (int i = 0; i < 3; ++i) {
+          double t = 0.0;
+          for (int j = 0; j < 3; ++j) t += q.S[i][j] * (static_cast<double>(pt.m[j]) - q.h[j]);
+          qv[i] = static_cast<float>(t);
+        }
+        const float qn = norm3(qv.v);
+        w.cov.set(SphereBins::bin(qv));
+        w.s1 += static_cast<double>(qn);
+        w.s2 += static_cast<double>(qn) * static_cast<double>(qn);
+        w.se += static_cast<double>(w.e[k]) * static_cast<double>(w.e[k]);
+        if (pt.has_acc != 0 && qn > 0.0f) {
+          const float a[3] = {pt.a[0] / 16384.0f, pt.a[1] / 16384.0f, pt.a[2] / 16384.0f};
+          const float an = norm3(a);
+          float sd = -(qv[0] * a[0] + qv[1] * a[1] + qv[2] * a[2]) / (qn * an);
+          sd = sd > 1.0f ? 1.0f : (sd < -1.0f ? -1.0f : sd);
+          w.s[w.nd++] = std::asin(sd) * kRadToDeg;  // the dips (the |residual| scratch is done)
+        }
+        return 80;
+      }
+      w.stage = kAfterTotals;
+      return 1;
+    }
+    case kAfterTotals: {
+      const int used = w.used;
+      const double mean = w.s1 / used, var = w.s2 / used - mean * mean;
+      r.spread_after = mean > 0.0 ? static_cast<float>(std::sqrt(var > 0.0 ? var : 0.0) / mean) : 0.0f;
+      r.residual_after_uT = static_cast<float>(std::sqrt(w.se / used));
+      r.coverage = w.cov.coverage();
+      r.missing = w.cov.missing(s_.min_cap_share);
+      if (w.nd > 0) {
+        r.dip_points = static_cast<std::uint16_t>(w.nd);
+        w.k = 1;
+        w.stage = kDipSort;
+      } else {
+        w.stage = kChecks;
+      }
+      return 40;
+    }
+    case kDipSort:
+    case kDipSort2:
+      if (w.k < w.nd) {
+        insert_one(w.s, w.k);
+        const int i = w.k++;
+        return static_cast<std::uint32_t>(i / 2 + 2);
+      }
+      w.stage = w.stage == kDipSort ? kDipDev : kDipSpread;
+      return 1;
+    case kDipDev:
+      r.dip_deg = sorted_median(w.s, w.nd);  // the dips sorted: their spread below is order-free
+      for (int k = 0; k < w.nd; ++k) w.s[k] = std::fabs(w.s[k] - r.dip_deg);
+      w.k = 1;
+      w.stage = kDipSort2;
+      return 20;
+    case kDipSpread:
+      r.dip_spread_deg = 1.4826f * sorted_median(w.s, w.nd);
+      w.stage = kChecks;
+      return 2;
+    case kChecks:
+      if (r.coverage < s_.min_coverage || r.missing != 0) refuse(MagRefusal::UnderCovered);
+      if (r.axis_ratio > s_.max_axis_ratio) refuse(MagRefusal::SoftIronTooStrong);
+      if (!(r.field_uT >= s_.min_field_uT && r.field_uT <= s_.max_field_uT)) refuse(MagRefusal::FieldImplausible);
+      if (norm3(r.hard_iron_uT.v) > s_.max_hard_iron_uT) refuse(MagRefusal::HardIronTooLarge);
+      if (!(r.residual_after_uT <= s_.max_residual_rel * r.field_uT)) refuse(MagRefusal::ResidualTooLarge);
+      // The first failed check in the order of the enum is the one to tell the user.
+      if (r.refusals != 0) {
+        for (unsigned k = 1; k < 16; ++k)
+          if ((r.refusals >> k) & 1u) {
+            r.refusal = static_cast<MagRefusal>(k);
+            break;
+          }
+      }
+      w.stage = kDone;
+      return 10;
+    default:
+      w.stage = kDone;
+      return 1;
   }
-  return r;
 }
 
 }  // namespace calib

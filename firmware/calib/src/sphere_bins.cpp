@@ -46,13 +46,28 @@ V3 SphereBins::centre(int b) {
   return {{r * std::cos(phi), r * std::sin(phi), z}};
 }
 
-void SphereBins::cap(int dir, std::uint32_t (&mask)[3]) {
+void SphereBins::cap_from_centres(int dir, std::uint32_t (&mask)[3]) {
   mask[0] = mask[1] = mask[2] = 0;
   const int axis = dir / 2;
   const float sign = (dir % 2 == 0) ? 1.0f : -1.0f;
   for (int b = 0; b < kBins; ++b) {
     if (sign * centre(b)[axis] > 0.70710678f) mask[b >> 5] |= 1u << (b & 31);
   }
+}
+
+void SphereBins::cap(int dir, std::uint32_t (&mask)[3]) {
+  // cap_from_centres() of each direction, as a table: 480 bin centres (sin, cos, sqrt) per
+  // missing() call cost about 2 M instructions on an M0 (soft float). Test
+  // SphereBins.CapTableIsTheCentresWithin45Degrees checks the table against the centres.
+  static constexpr std::uint32_t kCaps[kDirections][3] = {
+      {0xC0060000u, 0x6003C003u, 0x00000000u},  // +x
+      {0x03801000u, 0x01C003C0u, 0x00000008u},  // -x
+      {0x00300000u, 0x003C003Cu, 0x00000003u},  // +y
+      {0x3C00C000u, 0x0C003C00u, 0x00000000u},  // -y
+      {0x00000FFFu, 0x00000000u, 0x00000000u},  // +z
+      {0x00000000u, 0x00000000u, 0x0000FFF0u},  // -z
+  };
+  for (int i = 0; i < 3; ++i) mask[i] = (dir >= 0 && dir < kDirections) ? kCaps[dir][i] : 0u;
 }
 
 int BinSet::count() const {

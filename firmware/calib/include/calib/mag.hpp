@@ -22,6 +22,7 @@
 
 #include <cstdint>
 
+#include "calib/linalg.hpp"
 #include "calib/sphere_bins.hpp"
 #include "calib/vec.hpp"
 
@@ -85,8 +86,16 @@ struct MagResult {
 /// e.g. "under-covered: 52% of directions (need 75%); missing +z, -x". Returns the length.
 std::uint32_t describe(const MagResult& r, const MagSettings& s, char* buf, std::uint32_t n);
 
-/// The fit's temporaries, kept off the stack: the caller owns one (the node keeps it beside
-/// its calibration session, the host tools on their stack). Contents need no initialisation.
+/// An ellipsoid |S (m − h)| = B, det S = 1, in the original units: what one solve of the
+/// fit gives (an intermediate of MagFitWork).
+struct MagQuad {
+  double h[3] = {0, 0, 0}, S[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}, B = 0.0;
+  float condition = 0.0f, axis_ratio = 0.0f;
+};
+
+/// The fit's temporaries and its state, kept off the stack: the caller owns one (the node
+/// keeps it beside its calibration session, the host tools on their stack). Contents need no
+/// initialisation (fit_begin() sets what the fit reads).
 struct MagFitWork {
   double n[45];          ///< normal matrix, packed lower triangle (factored in place)
   double rhs[9];
@@ -95,6 +104,18 @@ struct MagFitWork {
   float s[SphereBins::kBins];   ///< |residual| for the robust sigma, then the dips
   std::uint8_t idx[SphereBins::kBins];     ///< the bins held, in order
   std::uint8_t inlier[SphereBins::kBins];
+  // The resumable fit's state (MagCalibrator::fit_begin / fit_step).
+  MagResult r;           ///< the result, complete once fit_step() returned true
+  MagQuad q, qs;         ///< the binned fit's ellipsoid, the whole-stream sums' one
+  double p[9];           ///< a solve's solution
+  double m3[3][3], lam[3], rot[3][3];  ///< its 3×3 eigen-decomposition
+  double rho, s1, s2, se;
+  BinSet cov;
+  detail::JacobiState jac;
+  detail::CholeskyState<9> chol;
+  float lim;
+  std::int16_t n_pts, used, na, nd, k, drop;
+  std::uint8_t stage, pass, solving;
 };
 
 class MagCalibrator {
@@ -116,9 +137,20 @@ class MagCalibrator {
   [[nodiscard]] std::uint32_t ignored() const { return ignored_; }
   [[nodiscard]] V3 running_centre() const { return centre_; }
 
-  /// The fit over the stored points (does not change the calibrator; bounded work). Its
-  /// temporaries are in `work`; fit() with no argument puts one on the stack (host tools).
+  /// The fit over the stored points (does not change the calibrator). Its temporaries are in
+  /// `work`; fit() with no argument puts one on the stack (host tools). It is fit_begin() and
+  /// fit_step() run to the end.
   [[nodiscard]] MagResult fit(MagFitWork& work) const;
+  /// The same fit in slices, for a caller that must keep its own loop going (the node: one
+  /// slice per sample). fit_begin() starts it; each fit_step() does items of the fit until
+  /// their cost reaches `budget` (at least one item; units of about one double-precision
+  /// operation, the largest item kMaxFitItem) and returns true once the fit is over, its
+  /// result then in work.r. The calibrator must not change between fit_begin() and the end.
+  /// The result is the same, bit for bit, whatever the budgets.
+  static constexpr std::uint32_t kMaxFitItem = 150;
+  void fit_begin(MagFitWork& work) const;
+  bool fit_step(MagFitWork& work, std::uint32_t budget) const;
+  [[nodiscard]] static bool fit_done(const MagFitWork& work);
   [[nodiscard]] MagResult fit() const {
     MagFitWork work;
     return fit(work);
@@ -141,6 +173,8 @@ class MagCalibrator {
   void recentre();
   void accumulate(const float* m);
   void place(const Point& p);
+  std::uint32_t fit_item(MagFitWork& w) const;
+  void fit_solved(MagFitWork& w, MagRefusal why) const;
 
   MagSettings s_;
   Point pts_[SphereBins::kBins];

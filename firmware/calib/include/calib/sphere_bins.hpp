@@ -20,6 +20,8 @@ struct SphereBins {
   static V3 centre(int b);
   /// Bins whose centre is within 45° of direction dir (a Direction): bit mask over kBins.
   static void cap(int dir, std::uint32_t (&mask)[3]);
+  /// The same masks computed from the bin centres (what cap()'s table holds; for its test).
+  static void cap_from_centres(int dir, std::uint32_t (&mask)[3]);
 };
 
 /// A set of bins as 80 bits.
