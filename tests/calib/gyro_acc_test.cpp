@@ -188,3 +188,36 @@ TEST(AccSixPose, TheWorkspaceNeedsNoInitialisation) {
     EXPECT_EQ(std::memcmp(&r->residual_after_m_s2, &a.residual_after_m_s2, sizeof(float)), 0);
   }
 }
+
+// The node runs the fit in slices (fit_begin, fit_step once per sample): the result is the
+// one-shot fit's, bit for bit, for any budget; also when the fit refuses (faces missing).
+TEST(AccSixPose, TheFitInSlicesEqualsTheOneShotFitBitForBit) {
+  const double off[3] = {0.3, -0.3, 0.25}, scale[3] = {1.02, 0.98, 1.015};
+  const calib::V3 faces[7] = {{{1, 0, 0}}, {{-1, 0, 0}}, {{0, 1, 0}}, {{0, -1, 0}}, {{0, 0, 1}}, {{0, 0, -1}}, {{1, 1, 1}}};
+  for (const int n_faces : {7, 5}) {
+    calib::AccCalibrator cal;
+    std::mt19937 rng(21);
+    std::uint64_t t = 0;
+    for (int f = 0; f < n_faces; ++f) hold(cal, t, faces[f], off, scale, rng);
+    const calib::AccResult one = cal.fit();
+    EXPECT_EQ(one.ok(), n_faces == 7) << calib::to_string(one.refusal);
+    for (const std::uint32_t budget : {1u, 13u, 100u, 1000u}) {
+      calib::AccFitWork w;
+      std::memset(static_cast<void*>(&w), 0xff, sizeof w);
+      cal.fit_begin(w);
+      int calls = 1;
+      while (!cal.fit_step(w, budget)) ++calls;
+      const calib::AccResult& r = w.r;
+      EXPECT_EQ(r.refusal, one.refusal);
+      EXPECT_EQ(r.missing, one.missing);
+      EXPECT_EQ(r.poses, one.poses);
+      EXPECT_EQ(std::memcmp(&r.offset_m_s2, &one.offset_m_s2, sizeof one.offset_m_s2), 0) << budget;
+      EXPECT_EQ(std::memcmp(&r.scale, &one.scale, sizeof one.scale), 0) << budget;
+      EXPECT_EQ(std::memcmp(&r.residual_before_m_s2, &one.residual_before_m_s2, sizeof(float)), 0);
+      EXPECT_EQ(std::memcmp(&r.residual_after_m_s2, &one.residual_after_m_s2, sizeof(float)), 0);
+      if (budget == 1 && n_faces == 7) {
+        EXPECT_GT(calls, 50) << "one item per call";
+      }
+    }
+  }
+}

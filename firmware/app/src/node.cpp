@@ -205,6 +205,7 @@ hal::Status Node::send(std::int64_t t_us, std::uint32_t flags, const drivers::Im
 
 hal::Status Node::step() {
   const hal::Status s = step_sample();
+  step_fit();
   poll_commands();
   return s;
 }

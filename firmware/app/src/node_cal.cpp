@@ -2,7 +2,8 @@
 // (docs/protocol.md section 11). The accumulators and fits are firmware/calib's (the same
 // code marg-calibrate runs); this file feeds them the mounted, uncalibrated board-axis
 // samples, answers status requests and applies a result. Bounded work per sample: one
-// accumulator step; a fit runs once, when the session is stopped.
+// accumulator step; after `stop` the fit runs a slice per step (NodeConfig::fit_units_per_step)
+// while the node keeps sampling, and the `stop` reply comes when it is over.
 #include <cmath>
 #include <new>
 
@@ -50,8 +51,10 @@ bool Node::cal_busy() const { return session_ != CalSession::None; }
 
 bool Node::cal_allows(proto::Op op) const {
   switch (session_) {
-    case CalSession::Mag: return op == proto::Op::CalMagStatus || op == proto::Op::CalMagStop;
-    case CalSession::Acc: return op == proto::Op::CalAccStatus || op == proto::Op::CalAccStop;
+    case CalSession::Mag:
+    case CalSession::MagFit: return op == proto::Op::CalMagStatus || op == proto::Op::CalMagStop;
+    case CalSession::Acc:
+    case CalSession::AccFit: return op == proto::Op::CalAccStatus || op == proto::Op::CalAccStop;
     default: return false;  // gyro: the reply comes when the window is complete
   }
 }
@@ -120,6 +123,85 @@ void Node::finish_gyro() {
   send_reply(r, pending_text_);
 }
 
+void Node::step_fit() {
+#ifndef MARG_NODE_NO_MAG_FIT
+  if (session_ == CalSession::MagFit) {
+    calib::MagFitWork& work = cal_work_.mag.work;
+    if (cal_work_.mag.cal.fit_step(work, config_.fit_units_per_step)) finish_mag(work.r);
+  }
+#endif
+  if (session_ == CalSession::AccFit) {
+    calib::AccFitWork& work = cal_work_.acc.work;
+    if (cal_work_.acc.cal.fit_step(work, config_.fit_units_per_step)) finish_acc(work.r);
+  }
+}
+
+void Node::finish_acc(const calib::AccResult& f) {
+  session_ = CalSession::None;
+  proto::Reply r;
+  r.node_id = config_.output.node_id;
+  r.req_id = pending_id_;
+  if (!f.ok()) {
+    char buf[proto::kMaxReplyText];
+    (void)calib::describe(f, buf, sizeof buf);
+    nack(r, proto::Reason::Failed, buf);
+    send_reply(r, pending_text_);
+    return;
+  }
+  for (int k = 0; k < 3; ++k) {
+    cal_.acc_offset_m_s2[k] = f.offset_m_s2[k];
+    cal_.acc_scale[k] = f.scale[k];
+  }
+  apply_calibration(Calibration::kAcc);
+  r.reason = proto::Reason::Ok;
+  TextWriter w(r.text, proto::kMaxReplyText);
+  w.str(proto::op_name(proto::Op::CalAccStop));
+  w.str(" offset_m_s2="); put_list(w, f.offset_m_s2.v, 3, 4);
+  w.str(" scale="); put_list(w, f.scale.v, 3, 5);
+  w.str(" resid_before_m_s2="); w.fixed(f.residual_before_m_s2, 4);
+  w.str(" resid_after_m_s2="); w.fixed(f.residual_after_m_s2, 4);
+  w.str(" poses="); w.u64(static_cast<std::uint64_t>(f.poses));
+  r.len = w.size() < proto::kMaxReplyText ? w.size() : proto::kMaxReplyText;
+  r.text[r.len] = '\0';
+  send_reply(r, pending_text_);
+}
+
+void Node::finish_mag(const calib::MagResult& f) {
+  const calib::MagCalibrator& m = cal_work_.mag.cal;
+  session_ = CalSession::None;
+  proto::Reply r;
+  r.node_id = config_.output.node_id;
+  r.req_id = pending_id_;
+  if (!f.ok()) {
+    char buf[proto::kMaxReplyText];
+    (void)calib::describe(f, m.settings(), buf, sizeof buf);
+    nack(r, proto::Reason::Failed, buf);
+    send_reply(r, pending_text_);
+    return;
+  }
+  for (int k = 0; k < 3; ++k) cal_.mag_hard_iron_uT[k] = f.hard_iron_uT[k];
+  for (int k = 0; k < 9; ++k) cal_.mag_soft_iron[k] = f.soft_iron[k];
+  cal_.mag_coverage = f.coverage;
+  cal_.mag_residual_uT = f.residual_after_uT;
+  cal_.mag_field_uT = f.field_uT;
+  cal_.mag_dip_deg = f.dip_deg;
+  apply_calibration(Calibration::kMag);
+  r.reason = proto::Reason::Ok;
+  TextWriter w(r.text, proto::kMaxReplyText);
+  w.str(proto::op_name(proto::Op::CalMagStop));
+  w.str(" hard_uT="); put_list(w, f.hard_iron_uT.v, 3, 3);
+  w.str(" soft="); put_list(w, f.soft_iron, 9, 4);
+  w.str(" field_uT="); w.fixed(f.field_uT, 2);
+  w.str(" dip_deg="); w.fixed(f.dip_deg, 2);
+  w.str(" coverage_pct="); w.u64(static_cast<std::uint64_t>(f.coverage * 100.0f + 0.5f));
+  w.str(" resid_before_uT="); w.fixed(f.residual_before_uT, 3);
+  w.str(" resid_after_uT="); w.fixed(f.residual_after_uT, 3);
+  w.str(" points="); w.u64(f.points);
+  r.len = w.size() < proto::kMaxReplyText ? w.size() : proto::kMaxReplyText;
+  r.text[r.len] = '\0';
+  send_reply(r, pending_text_);
+}
+
 Node::CalOutcome Node::handle_cal(const proto::Command& c, proto::Reply& r, TextWriter& w) {
   using proto::Op;
   switch (c.op) {
@@ -153,11 +235,12 @@ Node::CalOutcome Node::handle_cal(const proto::Command& c, proto::Reply& r, Text
       return CalOutcome::Fields;
     case Op::CalMagStatus:
     case Op::CalMagStop: {
-      if (session_ != CalSession::Mag) {
+      if (session_ != CalSession::Mag && session_ != CalSession::MagFit) {
         nack(r, proto::Reason::Unavailable, "no cal mag session");
         return CalOutcome::Answered;
       }
       const calib::MagCalibrator& m = cal_work_.mag.cal;
+      const bool fitting = session_ == CalSession::MagFit;
       if (c.op == Op::CalMagStatus) {
         const calib::MagSettings& s = m.settings();
         const bool ready = m.points() >= s.min_points && m.coverage() >= s.min_coverage && m.missing() == 0;
@@ -166,46 +249,35 @@ Node::CalOutcome Node::handle_cal(const proto::Command& c, proto::Reply& r, Text
         w.str(" missing="); put_dirs(w, m.missing());
         w.str(" samples="); w.u64(m.samples());
         w.str(" ready="); w.u64(ready ? 1u : 0u);
+        w.str(" fitting="); w.u64(fitting ? 1u : 0u);
         return CalOutcome::Fields;
+      }
+      if (fitting) {
+        nack(r, proto::Reason::Busy, "fit running");
+        return CalOutcome::Answered;
       }
 #ifdef MARG_NODE_NO_MAG_FIT
       // not reached: `cal mag start` is refused on such a target, so no session is open
       nack(r, proto::Reason::Unavailable, "not on this target");
       return CalOutcome::Answered;
 #else
-      const calib::MagResult f = m.fit(cal_work_.mag.work);
-      session_ = CalSession::None;
-      if (!f.ok()) {
-        char buf[proto::kMaxReplyText];
-        (void)calib::describe(f, m.settings(), buf, sizeof buf);
-        nack(r, proto::Reason::Failed, buf);
-        return CalOutcome::Answered;
-      }
-      for (int k = 0; k < 3; ++k) cal_.mag_hard_iron_uT[k] = f.hard_iron_uT[k];
-      for (int k = 0; k < 9; ++k) cal_.mag_soft_iron[k] = f.soft_iron[k];
-      cal_.mag_coverage = f.coverage;
-      cal_.mag_residual_uT = f.residual_after_uT;
-      cal_.mag_field_uT = f.field_uT;
-      cal_.mag_dip_deg = f.dip_deg;
-      apply_calibration(Calibration::kMag);
-      w.str(" hard_uT="); put_list(w, f.hard_iron_uT.v, 3, 3);
-      w.str(" soft="); put_list(w, f.soft_iron, 9, 4);
-      w.str(" field_uT="); w.fixed(f.field_uT, 2);
-      w.str(" dip_deg="); w.fixed(f.dip_deg, 2);
-      w.str(" coverage_pct="); w.u64(static_cast<std::uint64_t>(f.coverage * 100.0f + 0.5f));
-      w.str(" resid_before_uT="); w.fixed(f.residual_before_uT, 3);
-      w.str(" resid_after_uT="); w.fixed(f.residual_after_uT, 3);
-      w.str(" points="); w.u64(f.points);
-      return CalOutcome::Fields;
+      // The fit runs a slice per step from now on (step_fit()); finish_mag() answers.
+      m.fit_begin(cal_work_.mag.work);
+      session_ = CalSession::MagFit;
+      pending_id_ = r.req_id;
+      pending_text_ = reply_text_;
+      r.reason = proto::Reason::Ok;
+      return CalOutcome::Deferred;
 #endif
     }
     case Op::CalAccStatus:
     case Op::CalAccStop: {
-      if (session_ != CalSession::Acc) {
+      if (session_ != CalSession::Acc && session_ != CalSession::AccFit) {
         nack(r, proto::Reason::Unavailable, "no cal acc session");
         return CalOutcome::Answered;
       }
       const calib::AccCalibrator& a = cal_work_.acc.cal;
+      const bool fitting = session_ == CalSession::AccFit;
       if (c.op == Op::CalAccStatus) {
         const std::uint32_t all = (1u << calib::kDirections) - 1u;
         w.str(" poses="); w.u64(static_cast<std::uint64_t>(a.poses()));
@@ -213,27 +285,20 @@ Node::CalOutcome Node::handle_cal(const proto::Command& c, proto::Reply& r, Text
         w.str(" missing="); put_dirs(w, all & ~a.faces());
         w.str(" last="); w.str(calib::to_string(a.last_check()));
         w.str(" ready="); w.u64((a.faces() & all) == all ? 1u : 0u);
+        w.str(" fitting="); w.u64(fitting ? 1u : 0u);
         return CalOutcome::Fields;
       }
-      const calib::AccResult f = a.fit(cal_work_.acc.work);
-      session_ = CalSession::None;
-      if (!f.ok()) {
-        char buf[proto::kMaxReplyText];
-        (void)calib::describe(f, buf, sizeof buf);
-        nack(r, proto::Reason::Failed, buf);
+      if (fitting) {
+        nack(r, proto::Reason::Busy, "fit running");
         return CalOutcome::Answered;
       }
-      for (int k = 0; k < 3; ++k) {
-        cal_.acc_offset_m_s2[k] = f.offset_m_s2[k];
-        cal_.acc_scale[k] = f.scale[k];
-      }
-      apply_calibration(Calibration::kAcc);
-      w.str(" offset_m_s2="); put_list(w, f.offset_m_s2.v, 3, 4);
-      w.str(" scale="); put_list(w, f.scale.v, 3, 5);
-      w.str(" resid_before_m_s2="); w.fixed(f.residual_before_m_s2, 4);
-      w.str(" resid_after_m_s2="); w.fixed(f.residual_after_m_s2, 4);
-      w.str(" poses="); w.u64(static_cast<std::uint64_t>(f.poses));
-      return CalOutcome::Fields;
+      // The fit runs a slice per step from now on (step_fit()); finish_acc() answers.
+      a.fit_begin(cal_work_.acc.work);
+      session_ = CalSession::AccFit;
+      pending_id_ = r.req_id;
+      pending_text_ = reply_text_;
+      r.reason = proto::Reason::Ok;
+      return CalOutcome::Deferred;
     }
     case Op::CalSet:
       return set_cal(c, r);

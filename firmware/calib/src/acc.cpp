@@ -142,101 +142,195 @@ std::uint32_t AccCalibrator::faces() const {
   return m;
 }
 
-AccResult AccCalibrator::fit(AccFitWork& work) const {
-  AccResult r;
-  r.poses = n_poses_;
-  r.missing = ~faces() & ((1u << kDirections) - 1u);
-  {
-    double s = 0.0;
-    for (int k = 0; k < n_poses_; ++k) {
-      const double e = static_cast<double>(norm3(poses_[k].mean_m_s2) - s_.g_m_s2);
-      s += e * e;
-    }
-    r.residual_before_m_s2 = n_poses_ > 0 ? static_cast<float>(std::sqrt(s / n_poses_)) : 0.0f;
+namespace {
+enum AccStage : std::uint8_t {
+  kBegin, kFaces, kBefore, kIterZero, kIterPose, kCondCopy, kCondJacobi, kCond, kChol, kUpdate,
+  kFinal, kFinalPose, kChecks, kDone,
+};
+}  // namespace
+
+// The Gauss-Newton fit as a sequence of bounded items (a face test of one pose, one pose's
+// rows, one Jacobi rotation, one Cholesky column, ...), every loop variable in the workspace:
+// the operations and their order of the loop form, however the items are spread over calls.
+void AccCalibrator::fit_begin(AccFitWork& w) const { w.stage = kBegin; }
+
+bool AccCalibrator::fit_step(AccFitWork& w, std::uint32_t budget) const {
+  std::uint32_t spent = 0;
+  while (w.stage != kDone) {
+    spent += fit_item(w);
+    if (spent >= budget) break;
   }
-  if (n_poses_ < 6) {
-    r.refusal = AccRefusal::TooFewPoses;
-    return r;
+  return w.stage == kDone;
+}
+
+AccResult AccCalibrator::fit(AccFitWork& w) const {
+  fit_begin(w);
+  while (!fit_step(w, 0xFFFFFFFFu)) {
   }
-  if (r.missing != 0) {
-    r.refusal = AccRefusal::FacesMissing;
-    return r;
-  }
+  return w.r;
+}
+
+std::uint32_t AccCalibrator::fit_item(AccFitWork& w) const {
+  AccResult& r = w.r;
   const double g = static_cast<double>(s_.g_m_s2);
-  double o[3] = {0.0, 0.0, 0.0}, k[3] = {1.0, 1.0, 1.0};
-  double se = 0.0;
-  double* const N = work.n;
-  for (int it = 0; it < 20; ++it) {
-    double b[6] = {};
-    for (double& x : work.n) x = 0.0;
-    se = 0.0;
-    for (int q = 0; q < n_poses_; ++q) {
-      double d[3], u[3];
-      for (int i = 0; i < 3; ++i) {
-        d[i] = static_cast<double>(poses_[q].mean_m_s2[i]) - o[i];
-        u[i] = k[i] * d[i];
+  switch (w.stage) {
+    case kBegin:
+      r = AccResult{};
+      r.poses = n_poses_;
+      w.faces = 0;
+      w.q = 0;
+      w.stage = kFaces;
+      return 5;
+    case kFaces:  // faces() a pose at a time
+      if (w.q < n_poses_) {
+        for (int d = 0; d < kDirections; ++d)
+          if (angle_between(poses_[w.q].mean_m_s2, axis_dir(d)) < s_.face_cone_rad) w.faces |= 1u << d;
+        ++w.q;
+        return 60;
       }
-      const double un = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
-      const double res = un - g;
-      se += res * res;
-      double J[6];
-      for (int i = 0; i < 3; ++i) {
-        J[i] = -k[i] * u[i] / un;
-        J[3 + i] = d[i] * u[i] / un;
+      r.missing = ~w.faces & ((1u << kDirections) - 1u);
+      w.stage = kBefore;
+      return 1;
+    case kBefore: {
+      double s = 0.0;
+      for (int k = 0; k < n_poses_; ++k) {
+        const double e = static_cast<double>(norm3(poses_[k].mean_m_s2) - s_.g_m_s2);
+        s += e * e;
       }
-      for (int i = 0; i < 6; ++i) {
-        b[i] -= J[i] * res;
-        for (int j = 0; j <= i; ++j) N[detail::tri(i, j)] += J[i] * J[j];
+      r.residual_before_m_s2 = n_poses_ > 0 ? static_cast<float>(std::sqrt(s / n_poses_)) : 0.0f;
+      if (n_poses_ < 6) {
+        r.refusal = AccRefusal::TooFewPoses;
+        w.stage = kDone;
+      } else if (r.missing != 0) {
+        r.refusal = AccRefusal::FacesMissing;
+        w.stage = kDone;
+      } else {
+        for (int i = 0; i < 3; ++i) {
+          w.o[i] = 0.0;
+          w.k[i] = 1.0;
+        }
+        w.it = 0;
+        w.stage = kIterZero;
       }
+      return 60;
     }
-    if (it == 0) {
-      double w[6];
+    case kIterZero:
+      for (double& x : w.b) x = 0.0;
+      for (double& x : w.n) x = 0.0;
+      w.q = 0;
+      w.stage = kIterPose;
+      return 10;
+    case kIterPose:  // one pose's rows of the Gauss-Newton normal equations
+      if (w.q < n_poses_) {
+        const AccPose& pose = poses_[w.q++];
+        double d[3], u[3];
+        for (int i = 0; i < 3; ++i) {
+          d[i] = static_cast<double>(pose.mean_m_s2[i]) - w.o[i];
+          u[i] = w.k[i] * d[i];
+        }
+        const double un = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+        const double res = un - g;
+        double J[6];
+        for (int i = 0; i < 3; ++i) {
+          J[i] = -w.k[i] * u[i] / un;
+          J[3 + i] = d[i] * u[i] / un;
+        }
+        for (int i = 0; i < 6; ++i) {
+          w.b[i] -= J[i] * res;
+          for (int j = 0; j <= i; ++j) w.n[detail::tri(i, j)] += J[i] * J[j];
+        }
+        return 100;
+      }
+      if (w.it == 0) {
+        w.stage = kCondCopy;
+      } else {
+        detail::cholesky_start(w.chol);
+        w.stage = kChol;
+      }
+      return 1;
+    case kCondCopy:
       for (int i = 0; i < 6; ++i)
-        for (int j = 0; j <= i; ++j) work.t[i][j] = work.t[j][i] = N[detail::tri(i, j)];
-      detail::jacobi_eigen<6>(work.t, w, nullptr);
-      double lo = w[0], hi = w[0];
-      for (double x : w) {
+        for (int j = 0; j <= i; ++j) w.t[i][j] = w.t[j][i] = w.n[detail::tri(i, j)];
+      detail::jacobi_start<6>(w.jac, nullptr);
+      w.stage = kCondJacobi;
+      return 10;
+    case kCondJacobi: {
+      const bool testing = w.jac.testing;
+      if (detail::jacobi_step<6>(w.jac, w.t, nullptr)) w.stage = kCond;
+      return testing ? 30 : 60;
+    }
+    case kCond: {
+      double lo = w.t[0][0], hi = w.t[0][0];
+      for (int i = 0; i < 6; ++i) {
+        const double x = w.t[i][i];
         lo = x < lo ? x : lo;
         hi = x > hi ? x : hi;
       }
       if (!(lo > 0.0) || hi / lo > 1e8) {
         r.refusal = AccRefusal::IllConditioned;
-        return r;
+        w.stage = kDone;
+        return 5;
       }
+      detail::cholesky_start(w.chol);
+      w.stage = kChol;
+      return 5;
     }
-    double step[6];
-    if (!detail::cholesky_solve_packed<6>(work.n, b, step)) {
-      r.refusal = AccRefusal::IllConditioned;
-      return r;
+    case kChol:
+      if (detail::cholesky_step<6>(w.chol, w.n, w.b, w.step)) {
+        if (w.chol.stage != 4) {
+          r.refusal = AccRefusal::IllConditioned;
+          w.stage = kDone;
+        } else {
+          w.stage = kUpdate;
+        }
+      }
+      return 40;
+    case kUpdate: {
+      double sn = 0.0;
+      for (int i = 0; i < 3; ++i) {
+        w.o[i] += w.step[i];
+        w.k[i] += w.step[3 + i];
+        sn += w.step[i] * w.step[i] + w.step[3 + i] * w.step[3 + i];
+      }
+      if (sn < 1e-20 || ++w.it >= 20) w.stage = kFinal;
+      else w.stage = kIterZero;
+      return 15;
     }
-    double sn = 0.0;
-    for (int i = 0; i < 3; ++i) {
-      o[i] += step[i];
-      k[i] += step[3 + i];
-      sn += step[i] * step[i] + step[3 + i] * step[3 + i];
-    }
-    if (sn < 1e-20) break;
+    case kFinal:
+      w.se = 0.0;
+      w.q = 0;
+      w.stage = kFinalPose;
+      return 1;
+    case kFinalPose:
+      if (w.q < n_poses_) {
+        const AccPose& pose = poses_[w.q++];
+        double u[3];
+        for (int i = 0; i < 3; ++i) u[i] = w.k[i] * (static_cast<double>(pose.mean_m_s2[i]) - w.o[i]);
+        const double e = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) - g;
+        w.se += e * e;
+        return 20;
+      }
+      w.stage = kChecks;
+      return 1;
+    case kChecks:
+      for (int i = 0; i < 3; ++i) {
+        r.offset_m_s2[i] = static_cast<float>(w.o[i]);
+        r.scale[i] = static_cast<float>(w.k[i]);
+      }
+      r.residual_after_m_s2 = static_cast<float>(std::sqrt(w.se / n_poses_));
+      r.refusal = AccRefusal::None;
+      for (int i = 0; i < 3; ++i)
+        if (!(std::fabs(r.offset_m_s2[i]) <= s_.max_offset_m_s2) || !(r.scale[i] >= s_.min_scale) ||
+            !(r.scale[i] <= s_.max_scale))
+          r.refusal = AccRefusal::Implausible;
+      if (r.refusal == AccRefusal::None && !(r.residual_after_m_s2 <= s_.max_residual_m_s2))
+        r.refusal = AccRefusal::ResidualTooLarge;
+      w.stage = kDone;
+      return 20;
+    default:
+      w.stage = kDone;
+      return 1;
   }
-  se = 0.0;
-  for (int q = 0; q < n_poses_; ++q) {
-    double u[3];
-    for (int i = 0; i < 3; ++i) u[i] = k[i] * (static_cast<double>(poses_[q].mean_m_s2[i]) - o[i]);
-    const double e = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) - g;
-    se += e * e;
-  }
-  for (int i = 0; i < 3; ++i) {
-    r.offset_m_s2[i] = static_cast<float>(o[i]);
-    r.scale[i] = static_cast<float>(k[i]);
-  }
-  r.residual_after_m_s2 = static_cast<float>(std::sqrt(se / n_poses_));
-  r.refusal = AccRefusal::None;
-  for (int i = 0; i < 3; ++i)
-    if (!(std::fabs(r.offset_m_s2[i]) <= s_.max_offset_m_s2) || !(r.scale[i] >= s_.min_scale) ||
-        !(r.scale[i] <= s_.max_scale))
-      r.refusal = AccRefusal::Implausible;
-  if (r.refusal == AccRefusal::None && !(r.residual_after_m_s2 <= s_.max_residual_m_s2))
-    r.refusal = AccRefusal::ResidualTooLarge;
-  return r;
 }
 
 }  // namespace calib

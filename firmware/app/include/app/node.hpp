@@ -60,6 +60,10 @@ struct OutputConfig {
   bool bias_block = false;   ///< binary: add the gyro bias in use (6 bytes more per frame)
 };
 
+#ifndef MARG_NODE_FIT_UNITS
+#define MARG_NODE_FIT_UNITS 2000u
+#endif
+
 struct NodeConfig {
   OutputConfig output{};
 #ifdef MARG_NODE_FIXED_CORE
@@ -79,6 +83,12 @@ struct NodeConfig {
   /// one sample per data-ready edge from the output registers. A driver without a FIFO
   /// leaves it off (StartupReport::fifo = Unsupported).
   bool fifo = false;
+  /// Work per step of a calibration fit that runs (`cal mag stop`, `cal acc stop`), in the
+  /// units of calib::MagCalibrator::fit_step (about one double-precision operation each):
+  /// the fit goes on a slice per step while the node keeps sampling. A target sets it so
+  /// that a slice plus its normal step stays within a sample period (cortexm.cmake,
+  /// docs/cortexm-bench.md).
+  std::uint32_t fit_units_per_step = MARG_NODE_FIT_UNITS;
 };
 
 struct NodeCounters {
@@ -240,6 +250,10 @@ class Node {
   [[nodiscard]] bool cal_holds_downlink() const { return session_ == CalSession::Gyro; }
   void feed_calibration(std::int64_t t_us, const drivers::ImuReading& imu, const drivers::MagReading& mag);
   void finish_gyro();
+  /// A fit that runs: its slice for this step; the deferred `stop` reply once it is over.
+  void step_fit();
+  void finish_mag(const calib::MagResult& f);
+  void finish_acc(const calib::AccResult& f);
   /// A new calibration part is in use: state, time, and the filter started again on it.
   void apply_calibration(std::uint32_t part);
 
@@ -284,7 +298,8 @@ class Node {
   bool reboot_ = false;
   CalState cal_state_ = CalState::None;
   marg::AgofSettings filter_settings_{};  ///< what start() gave the filter (a new calibration restarts it)
-  enum class CalSession : std::uint8_t { None, Gyro, Mag, Acc };
+  /// MagFit / AccFit: `stop` came and the fit runs, a slice per step (step_fit()).
+  enum class CalSession : std::uint8_t { None, Gyro, Mag, MagFit, Acc, AccFit };
   CalSession session_ = CalSession::None;
   /// One calibration session at a time: its accumulator and its fit's temporaries (the
   /// normal equations, per-point residuals: here rather than on the stack of the step that
@@ -308,7 +323,7 @@ class Node {
     MagSession mag;
     AccSession acc;
   } cal_work_;
-  std::uint16_t pending_id_ = 0;  ///< the deferred `cal gyro` reply's request id
+  std::uint16_t pending_id_ = 0;  ///< the deferred reply's request id (`cal gyro`, a fit's `stop`)
   bool pending_text_ = false;
   std::int64_t cal_since_us_ = 0;  ///< node clock when the calibration in use was loaded or made
 };

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 
+#include "calib/linalg.hpp"
 #include "calib/vec.hpp"
 
 namespace calib {
@@ -68,10 +69,18 @@ struct AccResult {
 
 std::uint32_t describe(const AccResult& r, char* buf, std::uint32_t n);
 
-/// The fit's temporaries, kept off the stack (see MagFitWork). No initialisation needed.
+/// The fit's temporaries and its state, kept off the stack (see MagFitWork). No
+/// initialisation needed.
 struct AccFitWork {
   double n[21];      ///< Gauss-Newton normal matrix, packed lower triangle (factored in place)
   double t[6][6];    ///< the eigenvalue (condition) scratch
+  // The resumable fit's state (AccCalibrator::fit_begin / fit_step).
+  AccResult r;       ///< the result, complete once fit_step() returned true
+  double o[3], k[3], b[6], step[6], se;
+  detail::JacobiState jac;
+  detail::CholeskyState<6> chol;
+  std::uint32_t faces;
+  std::uint8_t stage, it, q;
 };
 
 class AccCalibrator {
@@ -86,7 +95,13 @@ class AccCalibrator {
   /// Direction mask of faces (direction pointing up) held by some pose.
   [[nodiscard]] std::uint32_t faces() const;
   [[nodiscard]] PoseCheck last_check() const { return last_; }
+  /// The fit (Gauss-Newton); fit_begin() and fit_step() run to the end.
   [[nodiscard]] AccResult fit(AccFitWork& work) const;
+  /// The same fit in slices, as MagCalibrator::fit_step (budget in the same units; the
+  /// largest item kMaxFitItem); the result in work.r once fit_step() returned true.
+  static constexpr std::uint32_t kMaxFitItem = 100;
+  void fit_begin(AccFitWork& work) const;
+  bool fit_step(AccFitWork& work, std::uint32_t budget) const;
   [[nodiscard]] AccResult fit() const {
     AccFitWork work;
     return fit(work);
@@ -95,6 +110,7 @@ class AccCalibrator {
 
  private:
   PoseCheck close_block();
+  std::uint32_t fit_item(AccFitWork& w) const;
   AccSettings s_;
   AccPose poses_[kMaxPoses];
   int n_poses_ = 0;
