@@ -329,7 +329,7 @@ using Quad = MagQuad;
 enum Stage : std::uint8_t {
   kBegin, kBefore, kRho, kPassZero, kPassRows,
   kSolveCopy, kSolveJacobi, kSolveCond, kSolveChol, kSolve3Start, kSolve3Jacobi, kSolveFinish,
-  kResid, kSortAbs, kDrop, kSums, kSumsCompare, kSumsResid,
+  kResid, kSortAbs, kDrop, kSums, kSumsCompare,
   kReport, kAfter, kAfterTotals, kDipSort, kDipDev, kDipSort2, kDipSpread, kChecks, kDone,
 };
 
@@ -430,9 +430,7 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
   switch (w.stage) {
     case kBegin: {
       r = MagResult{};
-      int m = 0;
-      for (int i = 0; i < kN; ++i)
-        if (bins_.has(i)) w.idx[m++] = static_cast<std::uint8_t>(i);
+      const int m = bins_.count();
       w.n_pts = static_cast<std::int16_t>(m);
       r.points = static_cast<std::uint16_t>(m);
       r.coverage = bins_.coverage();
@@ -450,11 +448,12 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
       return 30;
     }
     case kBefore: {  // the raw norms (a sphere about zero)
-      if (w.k < n) {
-        const double v = static_cast<double>(norm3(pts_[w.idx[w.k]].m));
+      if (w.k < kN) {  // the bins in order (a bin without a point: a 1-unit item)
+        const int b = w.k++;
+        if (!bins_.has(b)) return 1;
+        const double v = static_cast<double>(norm3(pts_[b].m));
         w.s1 += v;
         w.s2 += v * v;
-        ++w.k;
         return 8;
       }
       const double mean = w.s1 / n, var = w.s2 / n - mean * mean;
@@ -466,12 +465,13 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
       return 5;
     }
     case kRho: {  // the scale of x = (m − c)/ρ
-      if (w.k < n) {
+      if (w.k < kN) {
+        const int b = w.k++;
+        if (!bins_.has(b)) return 1;
         for (int i = 0; i < 3; ++i) {
-          const double d = static_cast<double>(pts_[w.idx[w.k]].m[i]) - c[i];
+          const double d = static_cast<double>(pts_[b].m[i]) - c[i];
           w.rho += d * d;
         }
-        ++w.k;
         return 8;
       }
       w.rho = std::sqrt(w.rho / n);
@@ -480,7 +480,7 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
         w.stage = kDone;
         return 5;
       }
-      for (int k = 0; k < n; ++k) w.inlier[k] = 1;
+      w.inlier = bins_;
       w.q = Quad{};
       w.used = static_cast<std::int16_t>(n);
       w.pass = 0;
@@ -494,10 +494,10 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
       w.stage = kPassRows;
       return 10;
     case kPassRows: {  // one point's row of the normal equations
-      if (w.k < n) {
-        const int k = w.k++;
-        if (!w.inlier[k]) return 1;
-        const float* m = pts_[w.idx[k]].m;
+      if (w.k < kN) {
+        const int b = w.k++;
+        if (!w.inlier.has(b)) return 1;
+        const float* m = pts_[b].m;
         const double x = (static_cast<double>(m[0]) - c[0]) / w.rho, y = (static_cast<double>(m[1]) - c[1]) / w.rho,
                      z = (static_cast<double>(m[2]) - c[2]) / w.rho;
         const double phi[9] = {x * x, y * y, z * z, 2 * x * y, 2 * x * z, 2 * y * z, 2 * x, 2 * y, 2 * z};
@@ -514,20 +514,20 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
     // --- a solve of the normal equations N p = rhs of x = (m − c)/ρ (N packed, factored in place)
     case kSolveCopy:
       for (int i = 0; i < 9; ++i)
-        for (int j = 0; j <= i; ++j) w.t[i][j] = w.t[j][i] = w.n[detail::tri(i, j)];
+        for (int j = 0; j <= i; ++j) w.u.t[i][j] = w.u.t[j][i] = w.n[detail::tri(i, j)];
       detail::jacobi_start<9>(w.jac, nullptr);
       w.stage = kSolveJacobi;
       return 20;
     case kSolveJacobi: {
       const bool testing = w.jac.testing;
-      if (detail::jacobi_step<9>(w.jac, w.t, nullptr)) w.stage = kSolveCond;
+      if (detail::jacobi_step<9>(w.jac, w.u.t, nullptr)) w.stage = kSolveCond;
       return testing ? 60 : 110;
     }
     case kSolveCond: {
       Quad& q = w.solving == 0 ? w.q : w.qs;
-      double lo = w.t[0][0], hi = w.t[0][0];
+      double lo = w.u.t[0][0], hi = w.u.t[0][0];
       for (int i = 0; i < 9; ++i) {
-        const double x = w.t[i][i];
+        const double x = w.u.t[i][i];
         lo = x < lo ? x : lo;
         hi = x > hi ? x : hi;
       }
@@ -536,27 +536,29 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
         fit_solved(w, MagRefusal::IllConditioned);
         return 5;
       }
-      detail::cholesky_start(w.chol);
+      detail::cholesky_start(w.u.sol.chol);  // the Jacobi matrix is done with: u.sol from here
       w.stage = kSolveChol;
       return 5;
     }
     case kSolveChol: {
-      const int st = w.chol.stage, j = w.chol.j;
-      if (detail::cholesky_step<9>(w.chol, w.n, w.rhs, w.p)) {
-        if (w.chol.stage != 4) fit_solved(w, MagRefusal::IllConditioned);
+      MagFitSolve& so = w.u.sol;
+      const int st = so.chol.stage, j = so.chol.j;
+      if (detail::cholesky_step<9>(so.chol, w.n, w.rhs, so.p)) {
+        if (so.chol.stage != 4) fit_solved(w, MagRefusal::IllConditioned);
         else w.stage = kSolve3Start;
       }
       return st == 1 ? static_cast<std::uint32_t>(2 * (j + (8 - j) * (j + 1)) + 10) : 90u;
     }
     case kSolve3Start:
-      quadric(w.p, w.m3);
-      detail::jacobi_start<3>(w.jac, w.rot);
+      quadric(w.u.sol.p, w.u.sol.m3);
+      detail::jacobi_start<3>(w.jac, w.u.sol.rot);
       w.stage = kSolve3Jacobi;
       return 10;
     case kSolve3Jacobi: {
       const bool testing = w.jac.testing;
-      if (detail::jacobi_step<3>(w.jac, w.m3, w.rot)) {
-        for (int i = 0; i < 3; ++i) w.lam[i] = w.m3[i][i];
+      MagFitSolve& so = w.u.sol;
+      if (detail::jacobi_step<3>(w.jac, so.m3, so.rot)) {
+        for (int i = 0; i < 3; ++i) so.lam[i] = so.m3[i][i];
         w.stage = kSolveFinish;
       }
       return testing ? 10 : 40;
@@ -566,11 +568,12 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
       const double cs[3] = {static_cast<double>(o_[0]), static_cast<double>(o_[1]), static_cast<double>(o_[2])};
       const double* const cc = w.solving == 0 ? c : cs;
       const double rho = w.solving == 0 ? w.rho : static_cast<double>(rho_);
-      const double(&lam)[3] = w.lam;
-      const double(&R)[3][3] = w.rot;
+      const MagFitSolve& so = w.u.sol;
+      const double(&lam)[3] = so.lam;
+      const double(&R)[3][3] = so.rot;
       double M[3][3];
-      quadric(w.p, M);
-      const double v[3] = {w.p[6], w.p[7], w.p[8]};
+      quadric(so.p, M);
+      const double v[3] = {so.p[6], so.p[7], so.p[8]};
       if (!(lam[0] > 0.0 && lam[1] > 0.0 && lam[2] > 0.0)) {
         fit_solved(w, MagRefusal::NotEllipsoid);
         return 10;
@@ -608,11 +611,12 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
       return 150;
     }
     // --- the binned passes: residuals, robust sigma, outliers
-    case kResid:
-      if (w.k < n) {
-        const int k = w.k++;
-        w.e[k] = residual(w.q, pts_[w.idx[k]].m);
-        if (w.inlier[k]) w.s[w.na++] = std::fabs(w.e[k]);
+    case kResid:  // the solve is over: u.pts from here
+      if (w.k < kN) {
+        const int b = w.k++;
+        if (!bins_.has(b)) return 1;
+        w.u.pts.e[b] = residual(w.q, pts_[b].m);
+        if (w.inlier.has(b)) w.u.pts.s[w.na++] = std::fabs(w.u.pts.e[b]);
         return 30;
       }
       if (w.pass == 1) {
@@ -624,25 +628,28 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
       return 1;
     case kSortAbs:
       if (w.k < w.na) {
-        insert_one(w.s, w.k);
+        insert_one(w.u.pts.s, w.k);
         const int i = w.k++;
         return static_cast<std::uint32_t>(i / 2 + 2);
       }
       w.stage = kDrop;
       return 1;
     case kDrop: {
-      const float sigma = 1.4826f * sorted_median(w.s, w.na);
+      const MagFitPoints& pt = w.u.pts;
+      const float sigma = 1.4826f * sorted_median(pt.s, w.na);
       float lim = s_.outlier_sigmas * sigma;
       const float floor = 0.005f * static_cast<float>(w.q.B);
       lim = lim > floor ? lim : floor;
       int drop = 0;
-      for (int k = 0; k < n; ++k)
-        if (std::fabs(w.e[k]) > lim) ++drop;
+      for (int b = 0; b < kN; ++b)
+        if (bins_.has(b) && std::fabs(pt.e[b]) > lim) ++drop;
       if (drop == 0 || n - drop < s_.min_points || drop * 4 > n) {
         w.stage = kSums;
         return 30;
       }
-      for (int k = 0; k < n; ++k) w.inlier[k] = std::fabs(w.e[k]) <= lim ? 1 : 0;
+      w.inlier = BinSet{};
+      for (int b = 0; b < kN; ++b)
+        if (bins_.has(b) && std::fabs(pt.e[b]) <= lim) w.inlier.set(b);
       w.used = static_cast<std::int16_t>(n - drop);
       w.pass = 1;
       w.stage = kPassZero;
@@ -665,33 +672,27 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
       }
       return 20;
     case kSumsCompare:
-      if (w.k < n) {
-        const int j = w.k++;
-        if (!w.inlier[j]) return 1;
-        const double eb = static_cast<double>(w.e[j]), es = static_cast<double>(residual(w.qs, pts_[w.idx[j]].m));
+      if (w.k < kN) {
+        const int b = w.k++;
+        if (!w.inlier.has(b)) return 1;
+        // the binned residual again (the same as the last pass's: the same w.q; its array
+        // shared the solve's scratch)
+        const double eb = static_cast<double>(residual(w.q, pts_[b].m)),
+                     es = static_cast<double>(residual(w.qs, pts_[b].m));
         w.s1 += eb * eb;
         w.s2 += es * es;
-        return 30;
+        return 60;
       } else {
         const double rb = std::sqrt(w.s1 / w.used), rs = std::sqrt(w.s2 / w.used);
         if (rs <= 1.5 * rb + 0.2) {
           w.q = w.qs;
           r.from_sums = true;
-          w.k = 0;
-          w.stage = kSumsResid;
+          w.stage = kReport;
         } else {
           w.stage = kReport;
         }
         return 10;
       }
-    case kSumsResid:
-      if (w.k < n) {
-        const int j = w.k++;
-        w.e[j] = residual(w.q, pts_[w.idx[j]].m);
-        return 30;
-      }
-      w.stage = kReport;
-      return 1;
     // --- after: calibrated norms, coverage in the calibrated frame, dip
     case kReport: {
       const Quad& q = w.q;
@@ -711,11 +712,12 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
       return 20;
     }
     case kAfter: {
-      if (w.k < n) {
-        const int k = w.k++;
-        if (!w.inlier[k]) return 1;
+      if (w.k < kN) {
+        const int b = w.k++;
+        if (!w.inlier.has(b)) return 1;
         const Quad& q = w.q;
-        const Point& pt = pts_[w.idx[k]];
+        const Point& pt = pts_[b];
+        const float e = residual(q, pt.m);  // the final fit's residual
         V3 qv;
         for (int i = 0; i < 3; ++i) {
           double t = 0.0;
@@ -726,15 +728,15 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
         w.cov.set(SphereBins::bin(qv));
         w.s1 += static_cast<double>(qn);
         w.s2 += static_cast<double>(qn) * static_cast<double>(qn);
-        w.se += static_cast<double>(w.e[k]) * static_cast<double>(w.e[k]);
+        w.se += static_cast<double>(e) * static_cast<double>(e);
         if (pt.has_acc != 0 && qn > 0.0f) {
           const float a[3] = {pt.a[0] / 16384.0f, pt.a[1] / 16384.0f, pt.a[2] / 16384.0f};
           const float an = norm3(a);
           float sd = -(qv[0] * a[0] + qv[1] * a[1] + qv[2] * a[2]) / (qn * an);
           sd = sd > 1.0f ? 1.0f : (sd < -1.0f ? -1.0f : sd);
-          w.s[w.nd++] = std::asin(sd) * kRadToDeg;  // the dips (the |residual| scratch is done)
+          w.u.pts.s[w.nd++] = std::asin(sd) * kRadToDeg;  // the dips (the |residual| scratch is done)
         }
-        return 80;
+        return 110;
       }
       w.stage = kAfterTotals;
       return 1;
@@ -758,20 +760,20 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
     case kDipSort:
     case kDipSort2:
       if (w.k < w.nd) {
-        insert_one(w.s, w.k);
+        insert_one(w.u.pts.s, w.k);
         const int i = w.k++;
         return static_cast<std::uint32_t>(i / 2 + 2);
       }
       w.stage = w.stage == kDipSort ? kDipDev : kDipSpread;
       return 1;
     case kDipDev:
-      r.dip_deg = sorted_median(w.s, w.nd);  // the dips sorted: their spread below is order-free
-      for (int k = 0; k < w.nd; ++k) w.s[k] = std::fabs(w.s[k] - r.dip_deg);
+      r.dip_deg = sorted_median(w.u.pts.s, w.nd);  // the dips sorted: their spread below is order-free
+      for (int k = 0; k < w.nd; ++k) w.u.pts.s[k] = std::fabs(w.u.pts.s[k] - r.dip_deg);
       w.k = 1;
       w.stage = kDipSort2;
       return 20;
     case kDipSpread:
-      r.dip_spread_deg = 1.4826f * sorted_median(w.s, w.nd);
+      r.dip_spread_deg = 1.4826f * sorted_median(w.u.pts.s, w.nd);
       w.stage = kChecks;
       return 2;
     case kChecks:

@@ -79,6 +79,14 @@ foreach(cpu m4f m3 m0)
   if(cpu STREQUAL "m0")
     target_compile_definitions(marg_cm_fw_${cpu} PUBLIC MARG_NODE_NO_MAG_FIT)
   endif()
+  # A calibration fit runs a slice of this many units per node step (app::NodeConfig::
+  # fit_units_per_step): chosen so that a slice plus the node's own step stays within one
+  # sample period at 208 Hz (docs/cortexm-bench.md measures the largest step while it runs).
+  if(cpu STREQUAL "m0")
+    target_compile_definitions(marg_cm_fw_${cpu} PUBLIC MARG_NODE_FIT_UNITS=100u)
+  else()
+    target_compile_definitions(marg_cm_fw_${cpu} PUBLIC MARG_NODE_FIT_UNITS=2000u)
+  endif()
   # Chip models and the semihosting reader (QEMU images only).
   add_library(marg_cm_sim_${cpu} STATIC EXCLUDE_FROM_ALL ${MARG_CM_MODEL_SRC} ${MARG_CM_SIMBUS_SRC}
     ${MARG_HALCM_DIR}/src/semihost.cpp ${MARG_CM_DIR}/qemu/bin_replay.cpp)

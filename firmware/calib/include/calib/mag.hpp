@@ -93,28 +93,38 @@ struct MagQuad {
   float condition = 0.0f, axis_ratio = 0.0f;
 };
 
+/// Scratch of the fit that no two stages need at once (MagFitWork::u): the Jacobi matrix of a
+/// solve's condition number; then the rest of that solve; then the points' residuals.
+struct MagFitSolve {
+  detail::CholeskyState<9> chol;
+  double p[9];                         ///< the solution
+  double m3[3][3], lam[3], rot[3][3];  ///< its 3×3 eigen-decomposition
+};
+struct MagFitPoints {
+  float e[SphereBins::kBins];  ///< residual per bin's point
+  float s[SphereBins::kBins];  ///< |residual| for the robust sigma, then the dips
+};
+union MagFitScratch {
+  double t[9][9];
+  MagFitSolve sol;
+  MagFitPoints pts;
+};
+
 /// The fit's temporaries and its state, kept off the stack: the caller owns one (the node
 /// keeps it beside its calibration session, the host tools on their stack). Contents need no
 /// initialisation (fit_begin() sets what the fit reads).
 struct MagFitWork {
   double n[45];          ///< normal matrix, packed lower triangle (factored in place)
   double rhs[9];
-  double t[9][9];        ///< the eigenvalue (condition) scratch
-  float e[SphereBins::kBins];   ///< residual per point
-  float s[SphereBins::kBins];   ///< |residual| for the robust sigma, then the dips
-  std::uint8_t idx[SphereBins::kBins];     ///< the bins held, in order
-  std::uint8_t inlier[SphereBins::kBins];
-  // The resumable fit's state (MagCalibrator::fit_begin / fit_step).
+  MagFitScratch u;
   MagResult r;           ///< the result, complete once fit_step() returned true
   MagQuad q, qs;         ///< the binned fit's ellipsoid, the whole-stream sums' one
-  double p[9];           ///< a solve's solution
-  double m3[3][3], lam[3], rot[3][3];  ///< its 3×3 eigen-decomposition
   double rho, s1, s2, se;
+  BinSet inlier;         ///< the bins whose point is in the fit
   BinSet cov;
   detail::JacobiState jac;
-  detail::CholeskyState<9> chol;
   float lim;
-  std::int16_t n_pts, used, na, nd, k, drop;
+  std::int16_t n_pts, used, na, nd, k;
   std::uint8_t stage, pass, solving;
 };
 
