@@ -179,25 +179,31 @@ std::uint32_t AccCalibrator::fit_item(AccFitWork& w) const {
       r.poses = n_poses_;
       w.faces = 0;
       w.q = 0;
+      w.it = 0;
       w.stage = kFaces;
       return 5;
-    case kFaces:  // faces() a pose at a time
+    case kFaces:  // faces(): one pose and one direction per item (an atan2 each)
       if (w.q < n_poses_) {
-        for (int d = 0; d < kDirections; ++d)
-          if (angle_between(poses_[w.q].mean_m_s2, axis_dir(d)) < s_.face_cone_rad) w.faces |= 1u << d;
-        ++w.q;
-        return 60;
+        const int d = w.it;
+        if (angle_between(poses_[w.q].mean_m_s2, axis_dir(d)) < s_.face_cone_rad) w.faces |= 1u << d;
+        if (++w.it == kDirections) {
+          w.it = 0;
+          ++w.q;
+        }
+        return 100;  // an atan2, a square root, 15 products and sums
       }
       r.missing = ~w.faces & ((1u << kDirections) - 1u);
+      w.se = 0.0;
+      w.q = 0;
       w.stage = kBefore;
       return 1;
-    case kBefore: {
-      double s = 0.0;
-      for (int k = 0; k < n_poses_; ++k) {
-        const double e = static_cast<double>(norm3(poses_[k].mean_m_s2) - s_.g_m_s2);
-        s += e * e;
+    case kBefore:  // |a| − g of the raw poses, one pose per item
+      if (w.q < n_poses_) {
+        const double e = static_cast<double>(norm3(poses_[w.q++].mean_m_s2) - s_.g_m_s2);
+        w.se += e * e;
+        return 50;
       }
-      r.residual_before_m_s2 = n_poses_ > 0 ? static_cast<float>(std::sqrt(s / n_poses_)) : 0.0f;
+      r.residual_before_m_s2 = n_poses_ > 0 ? static_cast<float>(std::sqrt(w.se / n_poses_)) : 0.0f;
       if (n_poses_ < 6) {
         r.refusal = AccRefusal::TooFewPoses;
         w.stage = kDone;
@@ -212,8 +218,7 @@ std::uint32_t AccCalibrator::fit_item(AccFitWork& w) const {
         w.it = 0;
         w.stage = kIterZero;
       }
-      return 60;
-    }
+      return 10;
     case kIterZero:
       for (double& x : w.b) x = 0.0;
       for (double& x : w.n) x = 0.0;
@@ -239,7 +244,7 @@ std::uint32_t AccCalibrator::fit_item(AccFitWork& w) const {
           w.b[i] -= J[i] * res;
           for (int j = 0; j <= i; ++j) w.n[detail::tri(i, j)] += J[i] * J[j];
         }
-        return 100;
+        return 170;  // a square root, 6 divisions, 70 products and sums
       }
       if (w.it == 0) {
         w.stage = kCondCopy;
@@ -257,7 +262,7 @@ std::uint32_t AccCalibrator::fit_item(AccFitWork& w) const {
     case kCondJacobi: {
       const bool testing = w.jac.testing;
       if (detail::jacobi_step<6>(w.jac, w.t, nullptr)) w.stage = kCond;
-      return testing ? 30 : 60;
+      return testing ? 40 : 180;  // a rotation: 2 square roots, 3 divisions, 72 products
     }
     case kCond: {
       double lo = w.t[0][0], hi = w.t[0][0];
@@ -275,7 +280,8 @@ std::uint32_t AccCalibrator::fit_item(AccFitWork& w) const {
       w.stage = kChol;
       return 5;
     }
-    case kChol:
+    case kChol: {
+      const int st = w.chol.stage, j = w.chol.j;
       if (detail::cholesky_step<6>(w.chol, w.n, w.b, w.step)) {
         if (w.chol.stage != 4) {
           r.refusal = AccRefusal::IllConditioned;
@@ -284,7 +290,8 @@ std::uint32_t AccCalibrator::fit_item(AccFitWork& w) const {
           w.stage = kUpdate;
         }
       }
-      return 40;
+      return st == 1 ? static_cast<std::uint32_t>(2 * (j + (5 - j) * (j + 1)) + 10 * (5 - j) + 40) : 90u;
+    }
     case kUpdate: {
       double sn = 0.0;
       for (int i = 0; i < 3; ++i) {
@@ -308,7 +315,7 @@ std::uint32_t AccCalibrator::fit_item(AccFitWork& w) const {
         for (int i = 0; i < 3; ++i) u[i] = w.k[i] * (static_cast<double>(pose.mean_m_s2[i]) - w.o[i]);
         const double e = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) - g;
         w.se += e * e;
-        return 20;
+        return 60;
       }
       w.stage = kChecks;
       return 1;
@@ -326,7 +333,7 @@ std::uint32_t AccCalibrator::fit_item(AccFitWork& w) const {
       if (r.refusal == AccRefusal::None && !(r.residual_after_m_s2 <= s_.max_residual_m_s2))
         r.refusal = AccRefusal::ResidualTooLarge;
       w.stage = kDone;
-      return 20;
+      return 60;
     default:
       w.stage = kDone;
       return 1;

@@ -328,7 +328,7 @@ using Quad = MagQuad;
 
 enum Stage : std::uint8_t {
   kBegin, kBefore, kRho, kPassZero, kPassRows,
-  kSolveCopy, kSolveJacobi, kSolveCond, kSolveChol, kSolve3Start, kSolve3Jacobi, kSolveFinish,
+  kSolveCopy, kSolveJacobi, kSolveCond, kSolveChol, kSolve3Start, kSolve3Jacobi, kSolveFinish, kSolveShape,
   kResid, kSortAbs, kDrop, kSums, kSumsCompare,
   kReport, kAfter, kAfterTotals, kDipSort, kDipDev, kDipSort2, kDipSpread, kChecks, kDone,
 };
@@ -454,7 +454,7 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
         const double v = static_cast<double>(norm3(pts_[b].m));
         w.s1 += v;
         w.s2 += v * v;
-        return 8;
+        return 20;
       }
       const double mean = w.s1 / n, var = w.s2 / n - mean * mean;
       r.residual_before_uT = static_cast<float>(std::sqrt(var > 0.0 ? var : 0.0));
@@ -505,7 +505,7 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
           w.rhs[i] += phi[i];
           for (int j = i; j < 9; ++j) w.n[detail::tri(j, i)] += phi[i] * phi[j];
         }
-        return 120;
+        return 140;  // 3 divisions, 9 + 54 products and sums
       }
       w.solving = 0;
       w.stage = kSolveCopy;
@@ -521,7 +521,7 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
     case kSolveJacobi: {
       const bool testing = w.jac.testing;
       if (detail::jacobi_step<9>(w.jac, w.u.t, nullptr)) w.stage = kSolveCond;
-      return testing ? 60 : 110;
+      return testing ? 90 : 220;  // a rotation: 2 square roots, 3 divisions, 108 products
     }
     case kSolveCond: {
       Quad& q = w.solving == 0 ? w.q : w.qs;
@@ -547,7 +547,7 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
         if (so.chol.stage != 4) fit_solved(w, MagRefusal::IllConditioned);
         else w.stage = kSolve3Start;
       }
-      return st == 1 ? static_cast<std::uint32_t>(2 * (j + (8 - j) * (j + 1)) + 10) : 90u;
+      return st == 1 ? static_cast<std::uint32_t>(2 * (j + (8 - j) * (j + 1)) + 10 * (8 - j) + 40) : 170u;
     }
     case kSolve3Start:
       quadric(w.u.sol.p, w.u.sol.m3);
@@ -561,13 +561,10 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
         for (int i = 0; i < 3; ++i) so.lam[i] = so.m3[i][i];
         w.stage = kSolveFinish;
       }
-      return testing ? 10 : 40;
+      return testing ? 12 : 190;
     }
-    case kSolveFinish: {
+    case kSolveFinish: {  // the centre, the axes and the scale of the ellipsoid
       Quad& q = w.solving == 0 ? w.q : w.qs;
-      const double cs[3] = {static_cast<double>(o_[0]), static_cast<double>(o_[1]), static_cast<double>(o_[2])};
-      const double* const cc = w.solving == 0 ? c : cs;
-      const double rho = w.solving == 0 ? w.rho : static_cast<double>(rho_);
       const MagFitSolve& so = w.u.sol;
       const double(&lam)[3] = so.lam;
       const double(&R)[3][3] = so.rot;
@@ -598,17 +595,33 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
         det *= la[k];
       }
       q.axis_ratio = static_cast<float>(std::sqrt(lmax / lmin));
-      const double Bs = std::pow(det, -1.0 / 6.0);
+      MagFitSolve& out = w.u.sol;
+      out.bs = std::pow(det, -1.0 / 6.0);
+      for (int k = 0; k < 3; ++k) {
+        out.sla[k] = std::sqrt(la[k]);  // the same value as taken inside the sums below
+        out.hc[k] = hc[k];
+      }
+      w.stage = kSolveShape;
+      return 400;
+    }
+    case kSolveShape: {  // S = Bs · R diag(√la) Rᵀ, h, B
+      Quad& q = w.solving == 0 ? w.q : w.qs;
+      const double cs[3] = {static_cast<double>(o_[0]), static_cast<double>(o_[1]), static_cast<double>(o_[2])};
+      const double* const cc = w.solving == 0 ? c : cs;
+      const double rho = w.solving == 0 ? w.rho : static_cast<double>(rho_);
+      const MagFitSolve& so = w.u.sol;
+      const double(&R)[3][3] = so.rot;
+      const double Bs = so.bs;
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) {
           double s = 0.0;
-          for (int k = 0; k < 3; ++k) s += R[i][k] * std::sqrt(la[k]) * R[j][k];
+          for (int k = 0; k < 3; ++k) s += R[i][k] * so.sla[k] * R[j][k];
           q.S[i][j] = Bs * s;
         }
-      for (int i = 0; i < 3; ++i) q.h[i] = cc[i] + rho * hc[i];
+      for (int i = 0; i < 3; ++i) q.h[i] = cc[i] + rho * so.hc[i];
       q.B = Bs * rho;
       fit_solved(w, MagRefusal::None);
-      return 150;
+      return 100;
     }
     // --- the binned passes: residuals, robust sigma, outliers
     case kResid:  // the solve is over: u.pts from here
@@ -617,7 +630,7 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
         if (!bins_.has(b)) return 1;
         w.u.pts.e[b] = residual(w.q, pts_[b].m);
         if (w.inlier.has(b)) w.u.pts.s[w.na++] = std::fabs(w.u.pts.e[b]);
-        return 30;
+        return 70;
       }
       if (w.pass == 1) {
         w.stage = kSums;
@@ -681,7 +694,7 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
                      es = static_cast<double>(residual(w.qs, pts_[b].m));
         w.s1 += eb * eb;
         w.s2 += es * es;
-        return 60;
+        return 140;
       } else {
         const double rb = std::sqrt(w.s1 / w.used), rs = std::sqrt(w.s2 / w.used);
         if (rs <= 1.5 * rb + 0.2) {
@@ -736,7 +749,7 @@ std::uint32_t MagCalibrator::fit_item(MagFitWork& w) const {
           sd = sd > 1.0f ? 1.0f : (sd < -1.0f ? -1.0f : sd);
           w.u.pts.s[w.nd++] = std::asin(sd) * kRadToDeg;  // the dips (the |residual| scratch is done)
         }
-        return 110;
+        return 250;  // a residual, the bin (atan2), the dip (asin)
       }
       w.stage = kAfterTotals;
       return 1;

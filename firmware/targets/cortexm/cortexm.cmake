@@ -83,7 +83,7 @@ foreach(cpu m4f m3 m0)
   # fit_units_per_step): chosen so that a slice plus the node's own step stays within one
   # sample period at 208 Hz (docs/cortexm-bench.md measures the largest step while it runs).
   if(cpu STREQUAL "m0")
-    target_compile_definitions(marg_cm_fw_${cpu} PUBLIC MARG_NODE_FIT_UNITS=100u)
+    target_compile_definitions(marg_cm_fw_${cpu} PUBLIC MARG_NODE_FIT_UNITS=150u)
   else()
     target_compile_definitions(marg_cm_fw_${cpu} PUBLIC MARG_NODE_FIT_UNITS=2000u)
   endif()

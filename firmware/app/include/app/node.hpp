@@ -196,6 +196,10 @@ class Node {
   void clear_reboot() { reboot_ = false; }
   [[nodiscard]] bool streaming() const { return streaming_; }
   [[nodiscard]] CalState cal_state() const { return cal_state_; }
+  /// A calibration fit runs (`cal mag stop` / `cal acc stop` came; its reply not yet sent).
+  [[nodiscard]] bool fit_running() const {
+    return session_ == CalSession::MagFit || session_ == CalSession::AccFit;
+  }
   /// Node time, µs: data-ready time − origin (what the frames carry, unwrapped).
   [[nodiscard]] std::int64_t node_time_us() { return clock_.now_us() - time_origin_us_; }
 

@@ -20,7 +20,20 @@ class TextWriter {
     while (*s != '\0') ch(*s++);
   }
   void u64(std::uint64_t v) {
+    if (v <= 0xFFFFFFFFu) {  // 32-bit division where it suffices (an M0 has no 64-bit divide)
+      u32(static_cast<std::uint32_t>(v));
+      return;
+    }
     char tmp[20];
+    int k = 0;
+    do {
+      tmp[k++] = static_cast<char>('0' + static_cast<int>(v % 10u));
+      v /= 10u;
+    } while (v != 0u);
+    while (k > 0) ch(tmp[--k]);
+  }
+  void u32(std::uint32_t v) {
+    char tmp[10];
     int k = 0;
     do {
       tmp[k++] = static_cast<char>('0' + static_cast<int>(v % 10u));
@@ -50,6 +63,17 @@ class TextWriter {
     const long scaled = std::lround(v * static_cast<float>(scale));  // float, as the text lines always were
     if (scaled < 0) ch('-');
     const auto a = static_cast<std::uint64_t>(scaled < 0 ? -scaled : scaled);
+    if (a <= 0xFFFFFFFFu && scale <= 0xFFFFFFFFu) {  // always, for 1..6 decimals: 32-bit digits
+      const auto a32 = static_cast<std::uint32_t>(a), s32 = static_cast<std::uint32_t>(scale);
+      u32(a32 / s32);
+      ch('.');
+      std::uint32_t frac = a32 % s32;
+      for (std::uint32_t div = s32 / 10u; div > 0u; div /= 10u) {
+        ch(static_cast<char>('0' + static_cast<int>(frac / div)));
+        frac %= div;
+      }
+      return;
+    }
     u64(a / scale);
     ch('.');
     std::uint64_t frac = a % scale;

@@ -99,7 +99,7 @@ class AccCalibrator {
   [[nodiscard]] AccResult fit(AccFitWork& work) const;
   /// The same fit in slices, as MagCalibrator::fit_step (budget in the same units; the
   /// largest item kMaxFitItem); the result in work.r once fit_step() returned true.
-  static constexpr std::uint32_t kMaxFitItem = 100;
+  static constexpr std::uint32_t kMaxFitItem = 180;
   void fit_begin(AccFitWork& work) const;
   bool fit_step(AccFitWork& work, std::uint32_t budget) const;
   [[nodiscard]] AccResult fit() const {

@@ -99,6 +99,7 @@ struct MagFitSolve {
   detail::CholeskyState<9> chol;
   double p[9];                         ///< the solution
   double m3[3][3], lam[3], rot[3][3];  ///< its 3×3 eigen-decomposition
+  double hc[3], sla[3], bs;            ///< the ellipsoid's centre, √ of its axes' scales, B
 };
 struct MagFitPoints {
   float e[SphereBins::kBins];  ///< residual per bin's point
@@ -153,11 +154,12 @@ class MagCalibrator {
   [[nodiscard]] MagResult fit(MagFitWork& work) const;
   /// The same fit in slices, for a caller that must keep its own loop going (the node: one
   /// slice per sample). fit_begin() starts it; each fit_step() does items of the fit until
-  /// their cost reaches `budget` (at least one item; units of about one double-precision
-  /// operation, the largest item kMaxFitItem) and returns true once the fit is over, its
-  /// result then in work.r. The calibrator must not change between fit_begin() and the end.
-  /// The result is the same, bit for bit, whatever the budgets.
-  static constexpr std::uint32_t kMaxFitItem = 150;
+  /// their cost reaches `budget` (at least one item; units: 1 per double-precision product
+  /// or sum, 10 per division, 40 per square root or other function; the largest item
+  /// kMaxFitItem) and returns true once the fit is over, its result then in work.r. The
+  /// calibrator must not change between fit_begin() and the end. The result is the same, bit
+  /// for bit, whatever the budgets.
+  static constexpr std::uint32_t kMaxFitItem = 400;
   void fit_begin(MagFitWork& work) const;
   bool fit_step(MagFitWork& work, std::uint32_t budget) const;
   [[nodiscard]] static bool fit_done(const MagFitWork& work);

@@ -465,13 +465,28 @@ int run_node(const char* path, int argc, char** argv) {
   std::uint32_t steps = 0;
   node->set_downlink(downlink);  // commands on the UART's RX
   std::uint32_t reboots = 0;
-  std::uint64_t max_step_ticks = 0;  // the longest step (e.g. the one that runs a fit), sim included
+  std::uint64_t max_step_ticks = 0;  // the longest step, sim included
+  // The steps that run a slice of a calibration fit (the fit running when the step began).
+  // The last of them applies the result and sends the reply: its own figure (fit_end).
+  std::uint32_t fit_steps = 0;
+  std::uint64_t fit_max_ticks = 0, fit_ticks = 0, fit_slice_max_ticks = 0, fit_end_ticks = 0;
   while (!replay.done() || drdy.pending()) {
+    const bool fitting = node->fit_running();
     const std::uint64_t step_start = hal::cm::cycles::ticks();
     const hal::Status s = node->step();
     (void)s;  // counted by the node
     const std::uint64_t step_ticks = hal::cm::cycles::ticks() - step_start;
     if (step_ticks > max_step_ticks) max_step_ticks = step_ticks;
+    if (fitting) {
+      ++fit_steps;
+      fit_ticks += step_ticks;
+      if (step_ticks > fit_max_ticks) fit_max_ticks = step_ticks;
+      if (node->fit_running()) {
+        if (step_ticks > fit_slice_max_ticks) fit_slice_max_ticks = step_ticks;
+      } else if (step_ticks > fit_end_ticks) {
+        fit_end_ticks = step_ticks;
+      }
+    }
     ++steps;
     if (node->reboot_requested()) {
       ++reboots;
@@ -515,6 +530,17 @@ int run_node(const char* path, int argc, char** argv) {
   put_counter(w, "insn_per_step_firmware", steps > 0 ? hal::cm::cycles::icount_instructions(fw_ticks) / steps : 0);
   w.ch('\n');
   say(w);
+  // The steps that ran a slice of a fit, on a line of their own (the node: line is compared
+  // field by field with the host's).
+  LineWriter f(buf, sizeof buf);
+  f.str("node-fit:");
+  put_counter(f, "fit_steps", fit_steps);
+  put_counter(f, "insn_fit_steps", hal::cm::cycles::icount_instructions(fit_ticks));
+  put_counter(f, "insn_max_fit_step", hal::cm::cycles::icount_instructions(fit_max_ticks));
+  put_counter(f, "insn_max_fit_slice", hal::cm::cycles::icount_instructions(fit_slice_max_ticks));
+  put_counter(f, "insn_fit_end_step", hal::cm::cycles::icount_instructions(fit_end_ticks));
+  f.ch('\n');
+  say(f);
   return file.failed() ? 3 : 0;
 }
 
