@@ -23,6 +23,8 @@ ERRORS=(--chip-error hard_iron=25,-40,15
         --chip-error acc_scale=1.02,0.98,1.02)
 
 "$MARG_SCENARIO" --name calibration --seed 3 --errors off --out "$T/cal.csv.gz" 2>"$T/scenario.err"
+# A fit runs in slices after its stop (about 0.3 s here; commands meanwhile get busy), so
+# `cal store` waits 0.6 s after `cal mag stop`. Request ids are line numbers (check_calibration.py).
 cat > "$T/guided.cmds" <<'CMDS'
 # the guided procedure, timed to the scenario: still 0-4 s, faces 4-35 s, tumble 37-85 s
 0.5 cal gyro 3
@@ -33,8 +35,8 @@ cat > "$T/guided.cmds" <<'CMDS'
 60.0 cal mag status
 86.0 cal mag status
 86.1 cal mag stop
-86.4 cal store
-86.6 info
+86.7 cal store
+86.8 info
 CMDS
 "$NODE_SIM" --recording "$T/cal.csv.gz" "${ERRORS[@]}" --commands "$T/guided.cmds" \
   --replies "$T/guided.replies" --storage "$T/node.store" --out "$T/cal_run.csv" 2>"$T/guided.err" \

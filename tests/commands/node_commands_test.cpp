@@ -447,7 +447,7 @@ TEST(NodeCommands, MagFitRunsInSlicesWhileTheNodeKeepsStreaming) {
       {0.0, "cal mag start"}, {48.0, "cal mag stop"}, {48.0, "cal mag status"}, {48.0, "cal mag stop"},
       {48.0, "info"}};
   app::NodeConfig sliced;
-  sliced.fit_units_per_step = 200;
+  sliced.fit_units_per_step = 500;
   app::NodeConfig whole;
   whole.fit_units_per_step = 0xFFFFFFFFu;
   const SimRun a = run_tumble(script, sliced), b = run_tumble(script, whole);
@@ -472,7 +472,7 @@ TEST(NodeCommands, MagFitRunsInSlicesWhileTheNodeKeepsStreaming) {
     if (row.reply.req_id == 3) t_status = row.t_us;
   }
   EXPECT_GT(t_stop, t_status);
-  EXPECT_GT(t_stop - 48000000, 100000) << "the fit took more than 0.1 s of steps in 200-unit slices";
+  EXPECT_GT(t_stop - 48000000, 100000) << "the fit took more than 0.1 s of steps in 500-unit slices";
   const proto::Reply* status = reply_to(a, 3);
   ASSERT_NE(status, nullptr);
   EXPECT_EQ(status->reason, proto::Reason::Ok);
@@ -492,7 +492,7 @@ TEST(NodeCommands, AccFitRunsInSlicesWhileTheNodeKeepsStreaming) {
   const std::vector<std::pair<double, std::string>> script = {
       {0.0, "cal acc start"}, {36.0, "cal acc stop"}, {36.0, "cal acc status"}, {36.0, "cal acc stop"}};
   app::NodeConfig sliced;
-  sliced.fit_units_per_step = 20;
+  sliced.fit_units_per_step = 200;
   app::NodeConfig whole;
   whole.fit_units_per_step = 0xFFFFFFFFu;
   const marg_host::Recording& faces = calibration_part(false);
