@@ -410,12 +410,14 @@ TEST(NodeCommands, WorkPerSampleIsBounded) {
 const marg_host::Recording& calibration_part(bool tumble) {
   static marg_host::Recording parts[2];
   marg_host::Recording& rec = parts[tumble ? 1 : 0];
-  if (rec.rows.empty()) {
+  static marg_scenario::Generated g;  // generated once for both parts
+  if (g.rows.empty()) {
     marg_scenario::ScenarioSpec spec;
     std::string err;
     EXPECT_TRUE(marg_scenario::make_named_scenario("calibration", spec, &err)) << err;
-    marg_scenario::Generated g;
     EXPECT_TRUE(marg_scenario::generate(spec, 3, g, &err)) << err;
+  }
+  if (rec.rows.empty()) {
     const std::size_t from = tumble ? 7600 : 0, to = tumble ? 18000 : 7600;
     for (std::size_t i = from; i < to && i < g.rows.size(); ++i) rec.rows.push_back(g.rows[i]);
     const double t0 = rec.rows.empty() ? 0.0 : rec.rows.front().t_s;
@@ -440,32 +442,27 @@ SimRun run_tumble(const std::vector<std::pair<double, std::string>>& script, con
 
 // `cal mag stop` starts the fit; it runs a slice per step (NodeConfig::fit_units_per_step)
 // while the node goes on sampling and streaming, and the stop's reply comes when it is over.
-// Meanwhile the command channel answers: status says fitting=1, a second stop is busy. The
-// result is the one-shot fit's (the same reply text as a node whose slice is the whole fit).
+// Meanwhile the command channel answers: status says fitting=1, a second stop is busy, info
+// is answered. (That slices give the one-shot result bit for bit is
+// MagFit.TheFitInSlicesEqualsTheOneShotFitBitForBit; one run here keeps the test cheap under
+// ASan.)
 TEST(NodeCommands, MagFitRunsInSlicesWhileTheNodeKeepsStreaming) {
   const std::vector<std::pair<double, std::string>> script = {
       {0.0, "cal mag start"}, {48.0, "cal mag stop"}, {48.0, "cal mag status"}, {48.0, "cal mag stop"},
       {48.0, "info"}};
   app::NodeConfig sliced;
   sliced.fit_units_per_step = 500;
-  app::NodeConfig whole;
-  whole.fit_units_per_step = 0xFFFFFFFFu;
-  const SimRun a = run_tumble(script, sliced), b = run_tumble(script, whole);
-  for (const SimRun* r : {&a, &b}) {
-    ASSERT_EQ(r->res.rows.size(), tumble().rows.size()) << "every sample went out";
-    for (std::size_t i = 1; i < r->res.rows.size(); ++i)
-      ASSERT_EQ(r->res.rows[i].seq, r->res.rows[i - 1].seq + 1) << "no sequence gap at " << i;
-    EXPECT_EQ(r->res.counters.imu_samples, tumble().rows.size());
-    EXPECT_EQ(r->res.replies.size(), script.size()) << "one reply per command";
-  }
+  const SimRun a = run_tumble(script, sliced);
+  ASSERT_EQ(a.res.rows.size(), tumble().rows.size()) << "every sample went out";
+  for (std::size_t i = 1; i < a.res.rows.size(); ++i)
+    ASSERT_EQ(a.res.rows[i].seq, a.res.rows[i - 1].seq + 1) << "no sequence gap at " << i;
+  EXPECT_EQ(a.res.counters.imu_samples, tumble().rows.size());
+  EXPECT_EQ(a.res.replies.size(), script.size()) << "one reply per command";
   const proto::Reply* stop = reply_to(a, 2);
   ASSERT_NE(stop, nullptr);
   ASSERT_EQ(stop->reason, proto::Reason::Ok) << stop->text;
   EXPECT_EQ(std::string(stop->text).rfind("cal mag stop hard_uT=", 0), 0u) << stop->text;
-  const proto::Reply* stop_whole = reply_to(b, 2);
-  ASSERT_NE(stop_whole, nullptr);
-  EXPECT_STREQ(stop->text, stop_whole->text) << "the sliced fit gives the one-shot result";
-  // In the sliced run the status and the second stop are answered before the fit's reply.
+  // The status and the second stop are answered before the fit's reply.
   std::int64_t t_stop = -1, t_status = -1;
   for (const auto& row : a.res.replies) {
     if (row.reply.req_id == 2) t_stop = row.t_us;
@@ -480,37 +477,37 @@ TEST(NodeCommands, MagFitRunsInSlicesWhileTheNodeKeepsStreaming) {
   const proto::Reply* again = reply_to(a, 4);
   ASSERT_NE(again, nullptr);
   EXPECT_EQ(again->reason, proto::Reason::Busy) << again->text;
+  ASSERT_NE(reply_to(a, 5), nullptr);
   EXPECT_EQ(reply_to(a, 5)->reason, proto::Reason::Ok) << "info is answered during the fit";
-  // Whole-fit slices: the reply comes in the step of the command, before the status.
-  const proto::Reply* status_whole = reply_to(b, 3);
-  ASSERT_NE(status_whole, nullptr);
-  EXPECT_EQ(status_whole->reason, proto::Reason::Unavailable) << "the session is over";
 }
 
 // The accelerometer's fit the same way: `cal acc stop` is answered when its slices are done.
+// (That slices give the one-shot result is AccSixPose.TheFitInSlicesEqualsTheOneShotFitBitForBit;
+// one run here keeps the test cheap under ASan.)
 TEST(NodeCommands, AccFitRunsInSlicesWhileTheNodeKeepsStreaming) {
   const std::vector<std::pair<double, std::string>> script = {
       {0.0, "cal acc start"}, {36.0, "cal acc stop"}, {36.0, "cal acc status"}, {36.0, "cal acc stop"}};
   app::NodeConfig sliced;
   sliced.fit_units_per_step = 200;
-  app::NodeConfig whole;
-  whole.fit_units_per_step = 0xFFFFFFFFu;
   const marg_host::Recording& faces = calibration_part(false);
-  const SimRun a = run_tumble(script, sliced, faces), b = run_tumble(script, whole, faces);
+  const SimRun a = run_tumble(script, sliced, faces);
   ASSERT_EQ(a.res.rows.size(), faces.rows.size());
   for (std::size_t i = 1; i < a.res.rows.size(); ++i) ASSERT_EQ(a.res.rows[i].seq, a.res.rows[i - 1].seq + 1) << i;
   const proto::Reply* stop = reply_to(a, 2);
-  const proto::Reply* stop_whole = reply_to(b, 2);
   ASSERT_NE(stop, nullptr);
-  ASSERT_NE(stop_whole, nullptr);
   ASSERT_EQ(stop->reason, proto::Reason::Ok) << stop->text;
-  EXPECT_STREQ(stop->text, stop_whole->text);
+  EXPECT_EQ(std::string(stop->text).rfind("cal acc stop offset_m_s2=", 0), 0u) << stop->text;
   const proto::Reply* status = reply_to(a, 3);
   ASSERT_NE(status, nullptr);
   EXPECT_EQ(field(*status, "fitting"), "1") << status->text;
   ASSERT_NE(reply_to(a, 4), nullptr);
   EXPECT_EQ(reply_to(a, 4)->reason, proto::Reason::Busy);
-  EXPECT_EQ(reply_to(b, 4)->reason, proto::Reason::Unavailable) << "whole: the fit was over in the stop's step";
+  std::int64_t t_stop = -1, t_status = -1;
+  for (const auto& row : a.res.replies) {
+    if (row.reply.req_id == 2) t_stop = row.t_us;
+    if (row.reply.req_id == 3) t_status = row.t_us;
+  }
+  EXPECT_GT(t_stop, t_status) << "the stop's reply comes after the fit";
 }
 
 }  // namespace

@@ -90,12 +90,23 @@ void Node::feed_calibration(std::int64_t t_us, const drivers::ImuReading& imu, c
   }
 }
 
-void Node::finish_gyro() {
-  const calib::GyroResult g = cal_work_.gyro.result();
+proto::Reply Node::end_session() {
   session_ = CalSession::None;
   proto::Reply r;
   r.node_id = config_.output.node_id;
   r.req_id = pending_id_;
+  return r;
+}
+
+void Node::send_deferred(proto::Reply& r, const TextWriter& w) {
+  r.len = w.size() < proto::kMaxReplyText ? w.size() : proto::kMaxReplyText;
+  r.text[r.len] = '\0';
+  send_reply(r, pending_text_);
+}
+
+void Node::finish_gyro() {
+  const calib::GyroResult g = cal_work_.gyro.result();
+  proto::Reply r = end_session();
   if (!g.ok()) {
     r.reason = proto::Reason::Failed;
     put_text(r, calib::to_string(g.refusal));
@@ -118,9 +129,7 @@ void Node::finish_gyro() {
   w.u64(g.samples);
   w.str(" s=");
   w.fixed(g.duration_s, 2);
-  r.len = w.size() < proto::kMaxReplyText ? w.size() : proto::kMaxReplyText;
-  r.text[r.len] = '\0';
-  send_reply(r, pending_text_);
+  send_deferred(r, w);
 }
 
 void Node::step_fit() {
@@ -137,10 +146,7 @@ void Node::step_fit() {
 }
 
 void Node::finish_acc(const calib::AccResult& f) {
-  session_ = CalSession::None;
-  proto::Reply r;
-  r.node_id = config_.output.node_id;
-  r.req_id = pending_id_;
+  proto::Reply r = end_session();
   if (!f.ok()) {
     char buf[proto::kMaxReplyText];
     (void)calib::describe(f, buf, sizeof buf);
@@ -161,17 +167,12 @@ void Node::finish_acc(const calib::AccResult& f) {
   w.str(" resid_before_m_s2="); w.fixed(f.residual_before_m_s2, 4);
   w.str(" resid_after_m_s2="); w.fixed(f.residual_after_m_s2, 4);
   w.str(" poses="); w.u64(static_cast<std::uint64_t>(f.poses));
-  r.len = w.size() < proto::kMaxReplyText ? w.size() : proto::kMaxReplyText;
-  r.text[r.len] = '\0';
-  send_reply(r, pending_text_);
+  send_deferred(r, w);
 }
 
 void Node::finish_mag(const calib::MagResult& f) {
   const calib::MagCalibrator& m = cal_work_.mag.cal;
-  session_ = CalSession::None;
-  proto::Reply r;
-  r.node_id = config_.output.node_id;
-  r.req_id = pending_id_;
+  proto::Reply r = end_session();
   if (!f.ok()) {
     char buf[proto::kMaxReplyText];
     (void)calib::describe(f, m.settings(), buf, sizeof buf);
@@ -197,9 +198,7 @@ void Node::finish_mag(const calib::MagResult& f) {
   w.str(" resid_before_uT="); w.fixed(f.residual_before_uT, 3);
   w.str(" resid_after_uT="); w.fixed(f.residual_after_uT, 3);
   w.str(" points="); w.u64(f.points);
-  r.len = w.size() < proto::kMaxReplyText ? w.size() : proto::kMaxReplyText;
-  r.text[r.len] = '\0';
-  send_reply(r, pending_text_);
+  send_deferred(r, w);
 }
 
 Node::CalOutcome Node::handle_cal(const proto::Command& c, proto::Reply& r, TextWriter& w) {

@@ -342,8 +342,8 @@ float residual(const Quad& q, const float* m) {
   return static_cast<float>(std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]) - q.B);
 }
 
-// One insertion of an insertion sort (t[0..i) sorted before, t[0..i] after): the sorts of
-// detail::median_in_place, one element per item.
+// One insertion of an insertion sort (t[0..i) sorted before, t[0..i] after): the medians'
+// sorts (n ≤ 80), one element per item.
 void insert_one(float* t, int i) {
   const float v = t[i];
   int j = i - 1;
@@ -354,7 +354,7 @@ void insert_one(float* t, int i) {
   t[j + 1] = v;
 }
 
-// The median of sorted t[0..n) as detail::median_in_place gives it.
+// The median of sorted t[0..n) (0 for none).
 float sorted_median(const float* t, int n) {
   if (n <= 0 || n > kN) return 0.0f;
   return (n % 2 == 1) ? t[n / 2] : 0.5f * (t[n / 2 - 1] + t[n / 2]);

@@ -254,6 +254,10 @@ class Node {
   [[nodiscard]] bool cal_holds_downlink() const { return session_ == CalSession::Gyro; }
   void feed_calibration(std::int64_t t_us, const drivers::ImuReading& imu, const drivers::MagReading& mag);
   void finish_gyro();
+  /// The session is over: its deferred reply, addressed (the `stop`'s or `cal gyro`'s id).
+  proto::Reply end_session();
+  /// Sends a deferred reply whose text w holds, in the form its command came in.
+  void send_deferred(proto::Reply& r, const TextWriter& w);
   /// A fit that runs: its slice for this step; the deferred `stop` reply once it is over.
   void step_fit();
   void finish_mag(const calib::MagResult& f);

@@ -21,26 +21,12 @@ class TextWriter {
   }
   void u64(std::uint64_t v) {
     if (v <= 0xFFFFFFFFu) {  // 32-bit division where it suffices (an M0 has no 64-bit divide)
-      u32(static_cast<std::uint32_t>(v));
-      return;
+      digits(static_cast<std::uint32_t>(v));
+    } else {
+      digits(v);
     }
-    char tmp[20];
-    int k = 0;
-    do {
-      tmp[k++] = static_cast<char>('0' + static_cast<int>(v % 10u));
-      v /= 10u;
-    } while (v != 0u);
-    while (k > 0) ch(tmp[--k]);
   }
-  void u32(std::uint32_t v) {
-    char tmp[10];
-    int k = 0;
-    do {
-      tmp[k++] = static_cast<char>('0' + static_cast<int>(v % 10u));
-      v /= 10u;
-    } while (v != 0u);
-    while (k > 0) ch(tmp[--k]);
-  }
+  void u32(std::uint32_t v) { digits(v); }
   void i64(std::int64_t v) {
     if (v < 0) {
       ch('-');
@@ -64,22 +50,9 @@ class TextWriter {
     if (scaled < 0) ch('-');
     const auto a = static_cast<std::uint64_t>(scaled < 0 ? -scaled : scaled);
     if (a <= 0xFFFFFFFFu && scale <= 0xFFFFFFFFu) {  // always, for 1..6 decimals: 32-bit digits
-      const auto a32 = static_cast<std::uint32_t>(a), s32 = static_cast<std::uint32_t>(scale);
-      u32(a32 / s32);
-      ch('.');
-      std::uint32_t frac = a32 % s32;
-      for (std::uint32_t div = s32 / 10u; div > 0u; div /= 10u) {
-        ch(static_cast<char>('0' + static_cast<int>(frac / div)));
-        frac %= div;
-      }
-      return;
-    }
-    u64(a / scale);
-    ch('.');
-    std::uint64_t frac = a % scale;
-    for (std::uint64_t div = scale / 10u; div > 0u; div /= 10u) {
-      ch(static_cast<char>('0' + static_cast<int>(frac / div)));
-      frac %= div;
+      point(static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(scale));
+    } else {
+      point(a, scale);
     }
   }
   void hex(std::uint32_t v, int digits = 8) {
@@ -93,6 +66,28 @@ class TextWriter {
   [[nodiscard]] std::size_t size() const { return n_; }
 
  private:
+  template <typename U>
+  void digits(U v) {
+    char tmp[20];
+    int k = 0;
+    do {
+      tmp[k++] = static_cast<char>('0' + static_cast<int>(v % 10u));
+      v /= 10u;
+    } while (v != 0u);
+    while (k > 0) ch(tmp[--k]);
+  }
+  /// a / scale, a point, then the digits of a % scale (scale a power of ten).
+  template <typename U>
+  void point(U a, U scale) {
+    digits(a / scale);
+    ch('.');
+    U frac = a % scale;
+    for (U div = scale / 10u; div > 0u; div /= 10u) {
+      ch(static_cast<char>('0' + static_cast<int>(frac / div)));
+      frac %= div;
+    }
+  }
+
   char* buf_;
   std::size_t cap_;
   std::size_t n_ = 0;

@@ -212,20 +212,4 @@ void jacobi_eigen(double (&a)[N][N], double (&w)[N], double (*v)[N]) {
   for (std::size_t i = 0; i < N; ++i) w[i] = a[i][i];
 }
 
-/// Median of n values (n ≤ N), sorting x in place (no copy: the caller's scratch).
-template <std::size_t N>
-float median_in_place(float* t, int n) {
-  if (n <= 0 || n > static_cast<int>(N)) return 0.0f;
-  for (int i = 1; i < n; ++i) {  // insertion sort: n ≤ 80
-    const float v = t[i];
-    int j = i - 1;
-    while (j >= 0 && t[j] > v) {
-      t[j + 1] = t[j];
-      --j;
-    }
-    t[j + 1] = v;
-  }
-  return (n % 2 == 1) ? t[n / 2] : 0.5f * (t[n / 2 - 1] + t[n / 2]);
-}
-
 }  // namespace calib::detail
