@@ -45,8 +45,8 @@ endif()
 if(MARG_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
-  # The sanitizer build (asan preset): the libraries (cores, drivers, tools) at -O1, the test
-  # programs at -O0 (tests/CMakeLists.txt). Eigen code at -O0 under ASan runs many times slower
+  # The sanitizer build (asan preset): the libraries (cores, drivers, simulation, formats) at
+  # -O1, the host tools and the test programs at -O0 (tools/ and tests/CMakeLists.txt). Eigen code at -O0 under ASan runs many times slower
   # and the suite spent most of its time there (figures: docs/session-notes/s5-lead.md); -O1
   # keeps the reports usable (ASan's own advice).
   # The fuzz build sets its own -O1 (CMakePresets.json).

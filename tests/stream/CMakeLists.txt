@@ -34,6 +34,10 @@ set_tests_properties(stream_e2e_browser_cal stream_e2e_cal_refusal PROPERTIES LA
 # One headless Chromium at a time: the two browser tests pace node-sim against wall time, and
 # two Chromium start-ups at once on 2 cores eat their margins.
 set_tests_properties(stream_e2e_browser stream_e2e_browser_cal PROPERTIES RESOURCE_LOCK chromium)
+# Label `browser`: the asan test preset leaves them out (headless Chromium paced against wall
+# time; the receiver's HTTP side runs under ASan in stream_e2e_cal_refusal and ble_panel).
+set_property(TEST stream_e2e_browser APPEND PROPERTY LABELS browser)
+set_property(TEST stream_e2e_browser_cal APPEND PROPERTY LABELS browser)
 
 # marg-recv's clock-map options refused with the reason (exit 2), and an --aligned folder that
 # cannot be made (exit 1).
