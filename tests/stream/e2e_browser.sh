@@ -94,6 +94,20 @@ for c in 2 3; do
     if (f == "nan" || d > 1e-9 || e > 0.051) { print "shown " v " (" s "), written " f; exit 1 } }' \
     || fail "readout $col is not the --body-out value"
 done
+# The joint-angle plots: per column the rows of the last 10 s (marg-recv's history, one per
+# 0.1 s, then the rows sent), the last point the readout's row, the first one a --body-out row.
+for c in 2 3; do
+  col=$(head -1 "$T/joints.csv" | cut -d, -f$c)
+  cv=$(grep -o "<canvas [^>]*data-col=\"$col\"[^>]*>" "$T/live.html"); echo "$cv"
+  pa() { echo "$cv" | sed -n "s/.* data-$1=\"\([^\"]*\)\".*/\1/p"; }
+  value=$(grep -o "<tr data-col=\"$col\" data-value=\"[^\"]*\"" "$T/live.html" | sed 's/.*data-value="\([^"]*\)"/\1/')
+  expect_eq "$(pa t-last)" "$bt" "$col plot: the last point's time is the readout's row"
+  awk -v a="$(pa last)" -v b="$value" 'BEGIN { exit !(a == b + 0 && a != "") }' || fail "$col plot ends at $(pa last), the readout is $value"
+  first=$(grep "^$(pa t-first)," "$T/joints.csv" | cut -d, -f$c)
+  awk -v a="$(pa first)" -v b="$first" -v n="$(pa points)" -v t0="$(pa t-first)" -v t1="$(pa t-last)" 'BEGIN {
+    exit !(b != "" && a == b + 0 && n >= 30 && t1 - t0 <= 10 && t1 - t0 >= 2.9) }' \
+    || fail "$col plot: first point $(pa t-first) $(pa first) (--body-out: $first), $(pa points) points"
+done
 for n in 5 9; do
   link=$(node_json $n | sed -n 's/.*"link":"\([^"]*\)".*/\1/p')
   mount=$(sed -n "s/.*body: node $n [a-z_]*: pose .*, mount \([0-9.]*\) deg$/\1/p" "$T/recv.err")

@@ -58,7 +58,17 @@ void BodyOutput::write(const std::vector<marg_body::LiveRow>& rows) {
     }
     std::fputc('\n', out_);
   }
-  if (!rows.empty()) last_ = rows.back();
+  for (const marg_body::LiveRow& r : rows) {
+    // One row per 0.1 s (the grid is a multiple of it at the default 100 Hz; at other rates
+    // the rows nearest to the 0.1 s marks are not picked out, the plots start empty then).
+    const double k = r.t_s * 10.0;
+    if (std::fabs(k - std::round(k)) > 1e-6) continue;
+    plot_.push_back(marg_body::LiveRow{r.t_s, r.angles_deg, {}});
+  }
+  if (!rows.empty()) {
+    last_ = rows.back();
+    while (!plot_.empty() && plot_.front().t_s < last_.t_s - kPlotS) plot_.pop_front();
+  }
   if (!rows.empty() && std::ferror(out_) != 0) write_failed_ = true;
 }
 
@@ -178,6 +188,16 @@ std::string BodyOutput::json(double now) const {
     j += b;
   }
   return j + "]}}";
+}
+
+std::string BodyOutput::history_json() const {
+  std::string j = "{\"rows\":[";
+  for (std::size_t i = 0; i < plot_.size(); ++i) {
+    j += (i ? ",[" : "[") + num("%.6f", plot_[i].t_s);
+    for (double a : plot_[i].angles_deg) j += "," + num("%.4f", a);
+    j += "]";
+  }
+  return j + "]}";
 }
 
 void BodyOutput::print_summary() const {

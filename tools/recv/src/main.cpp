@@ -438,7 +438,10 @@ int main(int argc, char** argv) {
     http->hello = [&]() {
       // The body state first: a page that closes its stream after the first stats (?stats=1) has it.
       std::string e;
-      if (live_body) e += "event: body\ndata: " + live_body->json(marg_recv::receiver_seconds(Clock::now())) + "\n\n";
+      // The plots' history before the body event, which adds its row after it.
+      if (live_body)
+        e += "event: bodyhistory\ndata: " + live_body->history_json() + "\n\nevent: body\ndata: " +
+             live_body->json(marg_recv::receiver_seconds(Clock::now())) + "\n\n";
       e += "event: stats\ndata: " + rx.stats_json(links(), Clock::now()) + "\n\n";
       for (const std::string& h : rx.history_json()) e += "event: history\ndata: " + h + "\n\n";
       e += "event: calbins\ndata: " + marg_recv::bin_centres_json() + "\n\n";

@@ -1,6 +1,7 @@
 // marg-recv live view: the selected node's body turning with its quaternion (three.js), its
 // Euler angles as rolling plots, the link statistics, and with marg-recv --body the skeleton
-// view (segments, joint angles, the guided pose step); fed by /events (Server-Sent Events).
+// view (segments, joint angles as readouts and 10 s plots, the guided pose step); fed by
+// /events (Server-Sent Events).
 // Test hooks: ?frames=N / ?stats=N close the event stream after N sample / stats events (a
 // page with an open stream never lets headless Chromium's virtual time run); ?node=ID
 // preselects a node; ?cal=auto&calstops=T1,T2,... runs the calibration panel by itself:
@@ -379,8 +380,80 @@ function rotate(q, v) {  // q ⊗ [0, v] ⊗ q*, q = [w, x, y, z]
   return [v[0] + w * tx + (y * tz - z * ty), v[1] + w * ty + (z * tx - x * tz), v[2] + w * tz + (x * ty - y * tx)];
 }
 
+// Joint-angle plots: the rows of the last PLOT_S seconds, from the bodyhistory event (one per
+// 0.1 s) and then each body event's row (the readouts' row), one canvas per column.
+let jointRows = [];  // [{t, v: [angle or null per column]}], t increasing
+function onBodyHistory(h) {
+  if (jointRows.length === 0) jointRows = h.rows.map(([t, ...v]) => ({ t, v }));
+}
+
+function addJointRow(b) {
+  if (!b.row) return;
+  const last = jointRows[jointRows.length - 1];
+  if (last && b.row.t <= last.t) return;
+  jointRows.push({ t: b.row.t, v: b.row.angles });
+  while (jointRows.length > 1 && jointRows[0].t < b.row.t - PLOT_S) jointRows.shift();
+}
+
+function jointPlots(columns) {
+  const box = $('joint-plots');
+  if (box.dataset.cols === columns.join(',')) return;
+  box.dataset.cols = columns.join(',');
+  box.replaceChildren(...columns.map((c) => {
+    const cv = document.createElement('canvas');
+    cv.width = 420;
+    cv.height = 70;
+    cv.dataset.col = c;
+    cv.dataset.points = '0';
+    return cv;
+  }));
+}
+
+function drawJointPlots() {
+  const box = $('joint-plots');
+  const tEnd = jointRows.length ? jointRows[jointRows.length - 1].t : 0;
+  for (const [i, cv] of [...box.children].entries()) {
+    const g = cv.getContext('2d'), w = cv.width, h = cv.height;
+    g.clearRect(0, 0, w, h);
+    const pts = jointRows.filter((r) => r.t >= tEnd - PLOT_S && r.v[i] !== null);
+    // The scale: what the window shows, at least 10° tall, with a margin.
+    let lo = Math.min(...pts.map((r) => r.v[i])), hi = Math.max(...pts.map((r) => r.v[i]));
+    if (!pts.length) { lo = -5; hi = 5; }
+    if (hi - lo < 10) { const m = (hi + lo) / 2; lo = m - 5; hi = m + 5; }
+    const pad = (hi - lo) * 0.08;
+    lo -= pad; hi += pad;
+    const x = (t) => w - ((tEnd - t) / PLOT_S) * w, y = (v) => h - 3 - ((v - lo) / (hi - lo)) * (h - 6);
+    g.fillStyle = '#6b7585';
+    g.font = '11px sans-serif';
+    g.fillText(cv.dataset.col + '  ' + hi.toFixed(0) + '° … ' + lo.toFixed(0) + '°', 4, 12);
+    if (lo < 0 && hi > 0) {
+      g.strokeStyle = '#2c3340';
+      g.beginPath(); g.moveTo(0, y(0)); g.lineTo(w, y(0)); g.stroke();
+    }
+    g.strokeStyle = '#f0c040';
+    g.lineWidth = 1.5;
+    g.beginPath();
+    let prev = null;
+    for (const r of jointRows) {
+      if (r.t < tEnd - PLOT_S) continue;
+      // A row without a value (a gap) breaks the line.
+      if (r.v[i] === null) { prev = null; continue; }
+      if (prev === null) g.moveTo(x(r.t), y(r.v[i])); else g.lineTo(x(r.t), y(r.v[i]));
+      prev = r;
+    }
+    g.stroke();
+    cv.dataset.points = String(pts.length);
+    cv.dataset.tFirst = pts.length ? pts[0].t.toFixed(6) : '';
+    cv.dataset.tLast = pts.length ? pts[pts.length - 1].t.toFixed(6) : '';
+    cv.dataset.last = pts.length ? String(pts[pts.length - 1].v[i]) : '';
+    cv.dataset.first = pts.length ? String(pts[0].v[i]) : '';
+  }
+}
+
 function onBody(b) {
   bodyState = b;
+  jointPlots(b.columns);
+  addJointRow(b);
   const panel = $('body-panel');
   panel.hidden = false;
   panel.dataset.state = b.state;
@@ -513,6 +586,7 @@ es.addEventListener('stats', (e) => {
 es.addEventListener('calbins', (e) => { calBins = JSON.parse(e.data); });
 es.addEventListener('cal', (e) => onCal(JSON.parse(e.data)));
 es.addEventListener('body', (e) => onBody(JSON.parse(e.data)));
+es.addEventListener('bodyhistory', (e) => onBodyHistory(JSON.parse(e.data)));
 es.addEventListener('history', (e) => {
   const h = JSON.parse(e.data);
   const n = node(h.node);
@@ -523,5 +597,5 @@ es.onerror = () => { linkDown = es.readyState !== EventSource.OPEN; };
 
 setup3d();
 setInterval(updateStatus, 100);
-function frame() { render3d(); drawPlot(); drawCal(); drawSkeleton(); requestAnimationFrame(frame); }
+function frame() { render3d(); drawPlot(); drawCal(); drawSkeleton(); drawJointPlots(); requestAnimationFrame(frame); }
 requestAnimationFrame(frame);

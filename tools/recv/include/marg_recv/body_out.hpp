@@ -9,9 +9,12 @@
 // after it). json() is the live page's view of it (the `body` event, issue 13): the guided
 // pose step (waiting, hold, accepted or refused with marg-body's reason), the model's
 // segments and joints, and the last row that went out with each segment's orientation.
+// history_json() is the page's joint-angle plots' start (the `bodyhistory` event): the rows of
+// the last kPlotS seconds on the 0.1 s grid.
 #pragma once
 
 #include <cstdio>
+#include <deque>
 #include <string>
 #include <vector>
 
@@ -44,6 +47,11 @@ class BodyOutput {
   [[nodiscard]] bool refused() const { return body_.refused(); }
   /// The live page's `body` event at receiver time now (JSON; numbers as --body-out writes them).
   [[nodiscard]] std::string json(double now) const;
+  /// The `bodyhistory` event: {"rows":[[t, angle...],...]}, the rows that went out in the last
+  /// kPlotS seconds (up to the last row's t) whose t is a multiple of 0.1 s, with --body-out's
+  /// digits (null where not available).
+  [[nodiscard]] std::string history_json() const;
+  static constexpr double kPlotS = 10.0;
 
  private:
   void write(const std::vector<marg_body::LiveRow>& rows);
@@ -54,6 +62,7 @@ class BodyOutput {
   std::string out_path_;
   std::string refusal_;             ///< the calibration's refusal, as printed
   marg_body::LiveRow last_;         ///< the last row that went out (t_s < 0: none yet)
+  std::deque<marg_body::LiveRow> plot_;  ///< history_json()'s rows (without segment_q)
   bool reported_ = false;
   bool write_failed_ = false;
   std::size_t no_raw_ = 0;
