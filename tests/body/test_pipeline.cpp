@@ -71,6 +71,24 @@ class BodyPipeline : public ::testing::Test {
   static std::vector<std::string> files(const std::string& d) {
     return {d + "/node1.csv", d + "/node2.csv", d + "/node3.csv", d + "/node4.csv"};
   }
+  // The capture's rows in receiver-time order, each at the time the offline clock fit gives it:
+  // what LiveBody (marg-recv --body) is fed in these tests.
+  struct LiveItem {
+    double t_host;
+    int node;
+    marg_host::RecordingRow row;
+  };
+  static std::vector<LiveItem> live_items(const BodyConfig& cfg, const PipelineResult& r) {
+    std::vector<LiveItem> items;
+    for (std::size_t s = 0; s < 4; ++s) {
+      marg_host::RecordingReader rd;
+      EXPECT_TRUE(rd.open(files(dir)[s])) << rd.error().str();
+      marg_host::RecordingRow row;
+      while (rd.next(row)) items.push_back({r.nodes[s].fit.host_at(row.t_s), cfg.segments[s].node, row});
+    }
+    std::stable_sort(items.begin(), items.end(), [](const LiveItem& a, const LiveItem& b) { return a.t_host < b.t_host; });
+    return items;
+  }
   static BodyConfig config() {
     BodyConfig c;
     std::string err;
@@ -396,25 +414,14 @@ TEST_F(BodyPipeline, LiveRowsEqualTheOfflinePipelineOnTheSameSamples) {
   PipelineResult r;
   std::string err;
   ASSERT_TRUE(run_pipeline(cfg, files(dir), PipelineOptions{}, r, err)) << err;
-  struct Item {
-    double t_host;
-    int node;
-    marg_host::RecordingRow row;
-  };
-  std::vector<Item> items;
-  for (std::size_t s = 0; s < 4; ++s) {
-    marg_host::RecordingReader rd;
-    ASSERT_TRUE(rd.open(files(dir)[s])) << rd.error().str();
-    marg_host::RecordingRow row;
-    while (rd.next(row)) items.push_back({r.nodes[s].fit.host_at(row.t_s), cfg.segments[s].node, row});
-  }
-  std::stable_sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.t_host < b.t_host; });
+  const std::vector<LiveItem> items = live_items(cfg, r);
+  ASSERT_FALSE(items.empty());
   LiveBody live;
   ASSERT_TRUE(live.init(cfg, PipelineOptions{}, 0.2, err)) << err;
   std::vector<LiveRow> rows;
   double next_poll = items.front().t_host;
   std::size_t rows_before_pose_end = 0;
-  for (const Item& it : items) {
+  for (const LiveItem& it : items) {
     if (it.t_host >= next_poll) {
       ASSERT_TRUE(live.poll(it.t_host, rows, err)) << err;
       if (it.t_host < cfg.calibration_start_s + cfg.still_s) rows_before_pose_end = rows.size();
@@ -481,7 +488,7 @@ TEST_F(BodyPipeline, LiveRowsEqualTheOfflinePipelineOnTheSameSamples) {
   ASSERT_TRUE(gappy.init(cfg, PipelineOptions{}, 0.2, err)) << err;
   std::vector<LiveRow> grows;
   next_poll = items.front().t_host;
-  for (const Item& it : items) {
+  for (const LiveItem& it : items) {
     if (it.t_host >= next_poll) {
       ASSERT_TRUE(gappy.poll(it.t_host, grows, err)) << err;
       next_poll += 0.01;
@@ -540,6 +547,88 @@ TEST_F(BodyPipeline, LiveRowsEqualTheOfflinePipelineOnTheSameSamples) {
   EXPECT_FALSE(never.finish(rows, err));
   EXPECT_TRUE(never.refused());
   EXPECT_NE(err.find("only 0.00 s of data in the pose window"), std::string::npos) << err;
+}
+
+TEST_F(BodyPipeline, LiveCalibrateNowRetriesAfterARefusalAndKeepsTheCalibrationWhenRefusedAgain) {
+  // marg-recv's "calibrate now" on LiveBody: the config's window lies before the data, so the
+  // first calibration refuses and nothing is held; a window requested at run time on the
+  // still pose (the one marg-body uses) is accepted, and the rows are marg-body's; a window
+  // requested 10 s in, in the movement, is refused and the rows go on with that calibration.
+  const BodyConfig cfg = config();
+  PipelineResult r;
+  std::string err;
+  ASSERT_TRUE(run_pipeline(cfg, files(dir), PipelineOptions{}, r, err)) << err;
+  const std::vector<LiveItem> items = live_items(cfg, r);
+  ASSERT_FALSE(items.empty());
+  ASSERT_LT(items.front().t_host + 0.1, cfg.calibration_start_s);  // time to ask for it
+  BodyConfig early = cfg;
+  early.calibration_start_s = items.front().t_host - 10.0;
+  LiveBody live;
+  ASSERT_TRUE(live.init(early, PipelineOptions{}, 0.2, err)) << err;
+  std::vector<LiveRow> rows;
+  std::vector<std::string> refusals;
+  const double t_move = items.front().t_host + 10.0;
+  bool asked_pose = false, asked_move = false;
+  std::size_t rows_before_accept = 0, rows_at_move = 0;
+  double next_poll = items.front().t_host;
+  for (const LiveItem& it : items) {
+    if (it.t_host >= next_poll) {
+      const double now = it.t_host;
+      if (!live.poll(now, rows, err)) refusals.push_back(err);
+      if (!live.calibrated()) rows_before_accept = rows.size();
+      if (!asked_pose && live.refused()) {
+        EXPECT_FALSE(live.request_pose(now, now - 0.5, err));  // its samples were not kept
+        EXPECT_NE(err.find("must start at or after now"), std::string::npos) << err;
+        ASSERT_TRUE(live.request_pose(now, cfg.calibration_start_s, err)) << err;
+        asked_pose = true;
+      }
+      if (live.pose_pending() && now > live.pose_start_s() + 0.5) {
+        EXPECT_FALSE(live.request_pose(now, now + 1.0, err));  // the window runs
+        EXPECT_NE(err.find("has started and is not decided yet"), std::string::npos) << err;
+      }
+      if (!asked_move && now >= t_move) {
+        ASSERT_TRUE(live.calibrated());
+        ASSERT_TRUE(live.request_pose(now, now + 0.5, err)) << err;
+        asked_move = true;
+        rows_at_move = rows.size();
+      }
+      next_poll += 0.01;
+    }
+    live.add(it.node, it.row.t_s, it.t_host, it.row);
+  }
+  ASSERT_TRUE(live.finish(rows, err)) << err;
+  ASSERT_EQ(refusals.size(), 2u);
+  EXPECT_NE(refusals[0].find("only 0.00 s of data in the pose window"), std::string::npos) << refusals[0];
+  EXPECT_NE(refusals[1].find("not still in the pose window"), std::string::npos) << refusals[1];
+  EXPECT_EQ(live.poses_accepted(), 1u);
+  EXPECT_EQ(live.poses_refused(), 2u);
+  EXPECT_TRUE(live.calibrated());
+  EXPECT_TRUE(live.refused());  // the last attempt
+  EXPECT_EQ(rows_before_accept, 0u);
+  EXPECT_DOUBLE_EQ(live.heading_deg(), r.heading_deg);
+  // Every row is marg-body's at its instant (the same calibration), before and after the
+  // refused re-calibration.
+  ASSERT_GT(rows.size(), r.grid_s.size() * 9 / 10);
+  ASSERT_GT(rows.size(), rows_at_move + 1000);
+  const long k0 = std::lround(r.grid_s.front() * 100.0);
+  double worst = 0.0;
+  std::size_t nan_mismatch = 0, finite = 0;
+  for (const LiveRow& row : rows) {
+    const long k = std::lround(row.t_s * 100.0) - k0;
+    ASSERT_TRUE(k >= 0 && k < static_cast<long>(r.grid_s.size())) << row.t_s;
+    ASSERT_NEAR(r.grid_s[static_cast<std::size_t>(k)], row.t_s, 1e-9);
+    for (std::size_t c = 0; c < r.columns.size(); ++c) {
+      const double a = row.angles_deg[c], b = r.angles_deg[static_cast<std::size_t>(k)][c];
+      if (std::isnan(a) != std::isnan(b)) ++nan_mismatch;
+      else if (!std::isnan(a)) {
+        ++finite;
+        worst = std::max(worst, std::fabs(a - b));
+      }
+    }
+  }
+  EXPECT_EQ(nan_mismatch, 0u);
+  EXPECT_GT(finite, rows.size() * r.columns.size() * 9 / 10);
+  EXPECT_LT(worst, 1e-9);
 }
 
 TEST(BodyEvalJoints, ScoresAcrossTheWrapAndCountsWhatItSkips) {

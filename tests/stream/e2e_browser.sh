@@ -3,8 +3,9 @@
 # --http): the page shows the selected node's current quaternion and frame count (checked
 # against marg-recv's own recording), both nodes in the selector, a screenshot, and the
 # "stream stopped" state once the nodes are gone. With --body (the two nodes as upper arm and
-# forearm): the skeleton view's guided pose step (waiting, hold, accepted), its joint-angle
-# readouts (the row marg-recv wrote to --body-out), and per segment its node's link and clock.
+# forearm): the skeleton view's guided pose step (waiting, hold, accepted; then "calibrate
+# now" and a second pose accepted), its joint-angle readouts and plots (the rows marg-recv
+# wrote to --body-out), and per segment its node's link and clock.
 source "$(dirname "$0")/e2e_lib.sh"
 need chromium
 need python3
@@ -54,10 +55,12 @@ heading=$(sed -n 's/.*body: calibrated, heading in the pose \([-0-9.]*\) deg.*/\
 rows_over() { [ "$(wc -l <"$T/joints.csv")" -gt "$1" ]; }
 wait_for 5 rows_over 20 || fail "no joint rows in --body-out"
 
-# Live: the page closes its event stream after 60 samples; 500 ms (virtual) later the DOM is
-# read and the screenshot taken (one Chromium start for both: each costs seconds).
+# Live: the page presses "calibrate now" (a pose window 0.2 s on; the recording is still for
+# its first 33 s) once it sees the pose accepted, and closes its event stream once marg-recv
+# has decided that window; 500 ms (virtual) later the DOM is read and the screenshot taken
+# (one Chromium start for both: each costs seconds).
 chrome --virtual-time-budget=500 --window-size=1280,900 --screenshot="$SHOT" --dump-dom \
-  "http://$HTTP/?node=5&frames=60" >"$T/live.html" || fail "chromium failed"
+  "http://$HTTP/?node=5&bodycal=auto&bodyin=0.2" >"$T/live.html" || fail "chromium failed"
 [ "$(stat -c %s "$SHOT")" -gt 20000 ] || fail "screenshot $SHOT looks empty"
 echo "screenshot: $SHOT"
 grep -q 'data-closed="true"' "$T/live.html" || fail "the page got no samples"
@@ -70,16 +73,25 @@ seq=$(attr seq); frames=$(attr frames)
 [ "$frames" -ge 300 ] || fail "frame count $frames"
 expect_eq "$frames" $(( seq + 1 )) "frames = seq + 1 on a clean link"
 grep -q '<option value="9">node 9</option>' "$T/live.html" || fail "node 9 missing from the selector"
-# The skeleton view: the pose accepted (marg-recv's heading), both segments drawn, the elbow's
-# readouts the values of the --body-out row the page shows, per segment its node live on its
-# link with a fitted clock and the mounting angle marg-recv printed.
+# The skeleton view: the second pose ("calibrate now") accepted with marg-recv's heading, the
+# step having gone through waiting and hold; both segments drawn, the elbow's readouts the
+# values of the --body-out row the page shows (after the second window: the rows go on), per
+# segment its node live on its link with a fitted clock and the mounting angle marg-recv
+# printed for that pose.
 bpanel=$(grep -o '<section id="body-panel"[^>]*>' "$T/live.html"); echo "$bpanel"
 echo "$bpanel" | grep -q 'data-state="accepted"' || fail "the skeleton view does not show the pose accepted"
+echo "$bpanel" | grep -q 'data-poses="2,0"' || fail "the page did not see a second pose accepted"
+echo "$bpanel" | grep -Eq 'data-steps="waiting,hold,(checking,)?accepted"' || fail "calibrate now: the steps shown"
+expect_eq "$(grep -c 'body: calibrated, heading' "$T/recv.err")" 2 "poses accepted (marg-recv)"
+win_end=$(sed -n 's/.*body: pose window requested: [0-9.]* … \([0-9.]*\) s$/\1/p' "$T/recv.err")
+[ -n "$win_end" ] || fail "marg-recv did not print the requested window"
+heading=$(sed -n 's/.*body: calibrated, heading in the pose \([-0-9.]*\) deg.*/\1/p' "$T/recv.err" | tail -1)
 echo "$bpanel" | grep -q 'data-drawn="2"' || fail "the skeleton view did not draw both segments"
 grep -q "<p id=\"body-step\" class=\"step\" data-state=\"accepted\">pose accepted: the subject faces $heading deg from north towards west</p>" \
   "$T/live.html" || fail "the pose step does not show marg-recv's acceptance: $(grep -o '<p id="body-step"[^<]*' "$T/live.html")"
 bt=$(echo "$bpanel" | sed -n 's/.* data-t="\([0-9.]*\)".*/\1/p')
 [ -n "$bt" ] || fail "the skeleton view shows no row"
+awk -v t="$bt" -v e="$win_end" 'BEGIN { exit !(t > e) }' || fail "the row shown ($bt s) is not after the second window ($win_end s)"
 wait_for 5 grep -q "^$bt," "$T/joints.csv" || fail "the row at $bt s is not in --body-out"
 jrow=$(grep "^$bt," "$T/joints.csv"); echo "body-out: $jrow"
 expect_eq "$(head -1 "$T/joints.csv")" "t,elbow_r_flexion,elbow_r_pronation" "joint columns"
@@ -110,7 +122,7 @@ for c in 2 3; do
 done
 for n in 5 9; do
   link=$(node_json $n | sed -n 's/.*"link":"\([^"]*\)".*/\1/p')
-  mount=$(sed -n "s/.*body: node $n [a-z_]*: pose .*, mount \([0-9.]*\) deg$/\1/p" "$T/recv.err")
+  mount=$(sed -n "s/.*body: node $n [a-z_]*: pose .*, mount \([0-9.]*\) deg$/\1/p" "$T/recv.err" | tail -1)
   [ -n "$mount" ] || fail "no mounting angle printed for node $n"
   grep -q "<tr data-node=\"$n\" data-link=\"$link\" data-live=\"live\" data-clock=\"fitted\"><td>[a-z_]*</td><td>$n</td><td>$link: live</td><td>clock [-+][0-9.]* ppm, resid [0-9.]* ms</td><td>[0-9]*</td><td>$mount</td>" \
     "$T/live.html" || fail "segment of node $n: link/alignment not shown: $(grep -o "<tr data-node=\"$n\" data-link.*</tr>" "$T/live.html" | head -c 400)"
@@ -124,6 +136,21 @@ awk -v row="$row" -v w="$(attr qw)" -v x="$(attr qx)" -v y="$(attr qy)" -v z="$(
   n = w * w + x * x + y * y + z * z
   if (d > 1e-6 || n < 0.999 || n > 1.001) { print "q differs by " d ", norm " n; exit 1 } }' \
   || fail "page quaternion vs recorded frame"
+
+# "calibrate now" refused with a reason (409): not a number; a window already running.
+post() {  # post PATH: the whole answer to a POST on the live view's server
+  exec 3<>"/dev/tcp/${HTTP%:*}/${HTTP#*:}"
+  printf 'POST %s HTTP/1.0\r\nHost: x\r\nContent-Length: 0\r\n\r\n' "$1" >&3
+  cat <&3
+  exec 3<&-
+}
+a=$(post "/api/body/calibrate?in=x")
+echo "$a" | grep -q '^HTTP/1.1 409' && echo "$a" | grep -q '{"error":"in=x: not a number of seconds"}' \
+  || fail "calibrate now with in=x: $a"
+post "/api/body/calibrate?in=0" | grep -q '"state":"hold"' || fail "calibrate now with in=0 does not hold at once"
+a=$(post "/api/body/calibrate?in=1")
+echo "$a" | grep -q '^HTTP/1.1 409' && echo "$a" | grep -q 'has started and is not decided yet' \
+  || fail "calibrate now while a window runs: $a"
 
 # The stream stops: within the page (no sample for a second of its time) ...
 chrome --virtual-time-budget=2500 --dump-dom "http://$HTTP/?node=5&frames=20" >"$T/pause.html"
@@ -142,5 +169,5 @@ kill -TERM "$RECV"
 rc=0; wait_pid 10 "$RECV" || rc=$?
 expect_eq "$rc" 0 "marg-recv exit status after SIGTERM"
 grep -q "stopped (signal)" "$T/recv.err" || fail "marg-recv did not stop on SIGTERM"
-grep -q "body: calibrated=1 refused=0 rows=" "$T/recv.err" || fail "body summary: $(grep 'body: calibrated=' "$T/recv.err")"
+grep -q "body: calibrated=1 refused=0 rows=.* poses_accepted=3 poses_refused=0$" "$T/recv.err" || fail "body summary: $(grep 'body: calibrated=' "$T/recv.err")"
 echo "PASS: live view shows node 5 (seq $seq, $frames frames), both nodes, live then stopped; skeleton view: pose accepted, elbow readouts = --body-out row $bt"

@@ -93,8 +93,8 @@ awk -v s="$shown" -v h="$host_hard" -v np="$node_pct" -v hp="$host_pct" 'BEGIN {
 refused=$(sed -n 's/^marg-recv: body: \(.*\); no joint angles$/\1/p' "$T/recv.err")
 [ -n "$refused" ] || fail "marg-recv did not refuse the pose: $(grep 'body:' "$T/recv.err")"
 step=$(grep -o '<p id="body-step" class="step" data-state="refused">[^<]*</p>' "$T/cal.html" | sed 's/&amp;/\&/g')
-expect_eq "$step" "<p id=\"body-step\" class=\"step\" data-state=\"refused\">pose refused: $refused; no joint angles (restart marg-recv to try again)</p>" "the refusal shown"
-grep -q '<section id="body-panel" data-state="refused" data-t="" data-rows="0" data-drawn="0">' "$T/cal.html" \
+expect_eq "$step" "<p id=\"body-step\" class=\"step\" data-state=\"refused\">pose refused: $refused; no joint angles (calibrate now to try again)</p>" "the refusal shown"
+grep -q '<section id="body-panel" data-state="refused" data-t="" data-rows="0" data-drawn="0" data-poses="0,1" data-steps="">' "$T/cal.html" \
   || fail "skeleton view after a refusal: $(grep -o '<section id="body-panel"[^>]*>' "$T/cal.html")"
 grep -q '<tr data-node="8" data-link="" data-live="none" data-clock="none"><td>forearm_r</td><td>8</td><td>no frames</td>' "$T/cal.html" \
   || fail "node 8 not shown without frames: $(grep -o '<tr data-node="8" data-link[^>]*>' "$T/cal.html")"

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "marg_body/align.hpp"
@@ -15,6 +16,7 @@ marg::QuatT<double> nan_quat() { return marg::QuatT<double>::Constant(std::numer
 struct LiveBody::Node {
   NodeFilter filter;
   NodeSeries series;  ///< everything until the calibration, then what the next rows need
+  NodeSeries pose;    ///< the samples in the pending pose window
   double last_node_s = -std::numeric_limits<double>::infinity();
   double last_t_host = -std::numeric_limits<double>::infinity();
 };
@@ -30,6 +32,8 @@ bool LiveBody::init(const BodyConfig& cfg, const PipelineOptions& o, double wait
   cfg_ = cfg;
   o_ = o;
   wait_s_ = wait_s;
+  pose_pending_ = true;
+  pose_start_s_ = cfg.calibration_start_s;
   nodes_.clear();
   reports_.assign(cfg.segments.size(), NodeReport{});
   for (std::size_t s = 0; s < cfg.segments.size(); ++s) {
@@ -64,24 +68,61 @@ void LiveBody::add(int node, double node_s, double t_host, const marg_host::Reco
   n.last_t_host = t_host;
   rep.present = true;
   ++rep.samples;
+  const std::size_t had_q = n.series.q.size();
   n.filter.feed(node_s, t_host, row, n.series, rep);
+  // The pose window's samples aside (the series is trimmed as rows go out).
+  if (pose_pending_ && t_host >= pose_start_s_ && t_host <= pose_end_s()) {
+    n.pose.raw_t_host.push_back(t_host);
+    n.pose.gyr.push_back(n.series.gyr.back());
+    if (n.series.q.size() > had_q) {
+      n.pose.t_host.push_back(t_host);
+      n.pose.q.push_back(n.series.q.back());
+    }
+  }
   if (!have_k_) {
     next_k_ = static_cast<long>(std::ceil(t_host * o_.rate_hz - 1e-9));
     have_k_ = true;
   }
 }
 
-bool LiveBody::calibrate(std::string& error) {
-  std::vector<NodeReport> reps = reports_;
-  if (!calibrate_pose(cfg_, [this] {
-        std::vector<NodeSeries> d;
-        for (const auto& n : nodes_) d.push_back(n->series);
-        return d;
-      }(), o_, reps, cal_, error)) {
-    refused_ = true;
+bool LiveBody::request_pose(double now, double start_s, std::string& error) {
+  char b[160];
+  if (!std::isfinite(start_s) || start_s < now) {
+    std::snprintf(b, sizeof b, "a pose window must start at or after now (%.3f s), not at %.3f s", now, start_s);
+    error = b;
     return false;
   }
+  if (pose_pending_ && now >= pose_start_s_) {
+    std::snprintf(b, sizeof b, "the pose window %.2f … %.2f s has started and is not decided yet", pose_start_s_,
+                  pose_end_s());
+    error = b;
+    return false;
+  }
+  pose_pending_ = true;
+  pose_start_s_ = start_s;
+  for (const auto& n : nodes_) n->pose = NodeSeries{};
+  return true;
+}
+
+bool LiveBody::calibrate(std::string& error) {
+  pose_pending_ = false;
+  std::vector<NodeReport> reps = reports_;
+  BodyConfig window = cfg_;
+  window.calibration_start_s = pose_start_s_;
+  std::vector<NodeSeries> pose;
+  for (const auto& n : nodes_) pose.push_back(std::move(n->pose));
+  for (const auto& n : nodes_) n->pose = NodeSeries{};
+  PoseCalibration cal;
+  if (!calibrate_pose(window, pose, o_, reps, cal, error)) {
+    refused_ = true;
+    ++refusals_;
+    return false;
+  }
+  cal_ = cal;
   reports_ = reps;
+  refused_ = false;
+  ++accepted_;
+  if (calibrated_) return true;  // a re-calibration: the rows go on from where they are
   calibrated_ = true;
   // The rows start where the earliest node's orientations start (the offline grid's start).
   double t_lo = std::numeric_limits<double>::infinity();
@@ -128,7 +169,6 @@ void LiveBody::emit_until(double t_end, std::vector<LiveRow>& out) {
 }
 
 bool LiveBody::poll(double now, std::vector<LiveRow>& out, std::string& error) {
-  if (refused_) return true;
   // Every node with data has reached t_all; a node further behind than wait_s is not waited for.
   double t_all = std::numeric_limits<double>::infinity(), t_any = -t_all;
   for (const auto& n : nodes_) {
@@ -138,20 +178,25 @@ bool LiveBody::poll(double now, std::vector<LiveRow>& out, std::string& error) {
   }
   if (!std::isfinite(t_any)) return true;
   const double ready = std::min(t_all, t_any);
-  if (!calibrated_) {
-    if (ready < cfg_.calibration_start_s + cfg_.still_s) return true;
-    if (!calibrate(error)) return false;
+  bool ok = true;
+  if (pose_pending_ && ready >= pose_end_s()) ok = calibrate(error);
+  if (calibrated_) {
+    emit_until(ready, out);
+  } else if (!pose_pending_) {
+    // Refused with no calibration to go on with: nothing can go out, nothing is held.
+    for (const auto& n : nodes_) n->series = NodeSeries{};
   }
-  emit_until(ready, out);
-  return true;
+  return ok;
 }
 
 bool LiveBody::finish(std::vector<LiveRow>& out, std::string& error) {
-  if (refused_) return true;
   double t_any = -std::numeric_limits<double>::infinity();
   for (const auto& n : nodes_) t_any = std::max(t_any, n->last_t_host);
   if (!std::isfinite(t_any)) return true;
-  if (!calibrated_ && !calibrate(error)) return false;
+  if (!calibrated_) {
+    if (!pose_pending_) return true;  // refused, and no window since: nothing is held
+    if (!calibrate(error)) return false;
+  }
   emit_until(t_any, out);
   return true;
 }

@@ -73,13 +73,15 @@ void BodyOutput::write(const std::vector<marg_body::LiveRow>& rows) {
 }
 
 void BodyOutput::report_calibration(bool ok, const std::string& error) {
-  if (reported_ || !(ok ? body_.calibrated() : body_.refused())) return;
-  reported_ = true;
+  if (reported_ == body_.poses_accepted() + body_.poses_refused()) return;
+  reported_ = body_.poses_accepted() + body_.poses_refused();
   if (!ok) {
     refusal_ = error;
-    std::fprintf(stderr, "marg-recv: body: %s; no joint angles\n", error.c_str());
+    std::fprintf(stderr, "marg-recv: body: %s; %s\n", error.c_str(),
+                 body_.calibrated() ? "the previous calibration goes on" : "no joint angles");
     return;
   }
+  refusal_.clear();
   for (const marg_body::NodeReport& n : body_.nodes()) {
     if (!n.present)
       std::fprintf(stderr, "marg-recv: body: node %d %s: no data in the pose; its joints stay empty\n", n.node,
@@ -90,6 +92,17 @@ void BodyOutput::report_calibration(bool ok, const std::string& error) {
   }
   std::fprintf(stderr, "marg-recv: body: calibrated, heading in the pose %.1f deg from north towards west\n",
                body_.heading_deg());
+}
+
+bool BodyOutput::calibrate_now(double now, double in_s, std::string& error) {
+  if (!(in_s >= 0.0 && in_s <= 60.0)) {
+    error = "the pose window must start within 0 … 60 s from now";
+    return false;
+  }
+  if (!body_.request_pose(now, now + in_s, error)) return false;
+  std::fprintf(stderr, "marg-recv: body: pose window requested: %.3f … %.3f s\n", body_.pose_start_s(),
+               body_.pose_end_s());
+  return true;
 }
 
 void BodyOutput::poll(double now) {
@@ -128,34 +141,38 @@ std::string num(const char* f, double v) {
 }  // namespace
 
 std::string BodyOutput::json(double now) const {
-  const double start = cfg_.calibration_start_s, end = start + cfg_.still_s;
+  const double start = body_.pose_start_s(), end = body_.pose_end_s();
   std::string state, say;
   char b[256];
-  if (body_.refused()) {
+  if (body_.pose_pending() && now < start) {
+    state = "waiting";
+    std::snprintf(b, sizeof b, "get ready: in %.1f s, hold the N-pose still for %.1f s", start - now, cfg_.still_s);
+    say = b;
+  } else if (body_.pose_pending() && now < end) {
+    state = "hold";
+    std::snprintf(b, sizeof b, "hold the N-pose still for %.1f s: %.1f s to go", cfg_.still_s, end - now);
+    say = b;
+  } else if (body_.pose_pending()) {
+    state = "checking";
+    say = "pose window over: the calibration runs once every node's data has passed it";
+  } else if (body_.refused()) {
     state = "refused";
-    say = "pose refused: " + refusal_ + "; no joint angles (restart marg-recv to try again)";
-  } else if (body_.calibrated()) {
+    say = "pose refused: " + refusal_ +
+          (body_.calibrated() ? "; the joint angles go on with the previous calibration"
+                              : "; no joint angles (calibrate now to try again)");
+  } else {
     state = "accepted";
     std::snprintf(b, sizeof b, "pose accepted: the subject faces %.1f deg from north towards west",
                   body_.heading_deg() + 0.0);
     say = b;
-  } else if (now < start) {
-    state = "waiting";
-    std::snprintf(b, sizeof b, "get ready: in %.1f s, hold the N-pose still for %.1f s", start - now, cfg_.still_s);
-    say = b;
-  } else if (now < end) {
-    state = "hold";
-    std::snprintf(b, sizeof b, "hold the N-pose still for %.1f s: %.1f s to go", cfg_.still_s, end - now);
-    say = b;
-  } else {
-    state = "checking";
-    say = "pose window over: the calibration runs once every node's data has passed it";
   }
   std::string j = "{\"state\":" + json_string(state) + ",\"instruction\":" + json_string(say) +
                   ",\"reason\":" + json_string(refusal_) + ",\"now_s\":" + num("%.3f", now) +
                   ",\"pose_start_s\":" + num("%.3f", start) + ",\"pose_end_s\":" + num("%.3f", end) +
                   ",\"heading_deg\":" + num("%.2f", body_.calibrated() ? body_.heading_deg() : NAN) +
-                  ",\"rows\":" + std::to_string(body_.rows()) + ",\"segments\":[";
+                  ",\"rows\":" + std::to_string(body_.rows()) +
+                  ",\"poses_accepted\":" + std::to_string(body_.poses_accepted()) +
+                  ",\"poses_refused\":" + std::to_string(body_.poses_refused()) + ",\"segments\":[";
   for (std::size_t s = 0; s < cfg_.segments.size(); ++s) {
     const marg_body::NodeReport& r = body_.nodes()[s];
     j += std::string(s ? "," : "") + "{\"name\":" + json_string(cfg_.segments[s].name) +
@@ -203,9 +220,10 @@ std::string BodyOutput::history_json() const {
 void BodyOutput::print_summary() const {
   std::fprintf(stderr,
                "marg-recv: body: calibrated=%d refused=%d rows=%zu unknown_node_samples=%zu stale_samples=%zu "
-               "stepped_back_samples=%zu late_samples=%zu frames_without_raw=%zu\n",
+               "stepped_back_samples=%zu late_samples=%zu frames_without_raw=%zu poses_accepted=%zu poses_refused=%zu\n",
                body_.calibrated() ? 1 : 0, body_.refused() ? 1 : 0, body_.rows(), body_.unknown_samples(),
-               body_.stale_samples(), body_.stepped_back_samples(), body_.late_samples(), no_raw_);
+               body_.stale_samples(), body_.stepped_back_samples(), body_.late_samples(), no_raw_,
+               body_.poses_accepted(), body_.poses_refused());
 }
 
 }  // namespace marg_recv

@@ -72,7 +72,8 @@ int usage() {
       "  --clock-window S   node time the live clock map looks back over (default 60, at least 4)\n"
       "  --body CONFIG      joint angles live (docs/body.md) from frames with the raw block, written\n"
       "  --body-out FILE    to FILE as they are due (marg-body's joints.csv columns; exit status 3\n"
-      "                     when the pose calibration refused)\n"
+      "                     when no pose calibration was accepted; the live page's \"calibrate\n"
+      "                     now\" starts another pose window)\n"
       "  --http [H:]P       live view at http://H:P/ (host default 127.0.0.1)\n"
       "stopping (else: SIGINT/SIGTERM, or the end of every input stream):\n"
       "  --duration S, --frames N (good frames, all nodes), --idle-timeout S (no frame for S s)\n"
@@ -448,8 +449,30 @@ int main(int argc, char** argv) {
       for (const auto& [id, v] : calviews) e += "event: cal\ndata: " + v.json(id) + "\n\n";
       return e;
     };
-    // POST /api/cal/mag/start?node=N, /api/cal/mag/stop?node=N: the calibration panel.
+    // POST /api/cal/mag/start?node=N, /api/cal/mag/stop?node=N: the calibration panel;
+    // POST /api/body/calibrate?in=S: the skeleton view's "calibrate now" (a pose window S s on).
     http->post = [&](const std::string& path, const std::string& query, std::string& body) {
+      if (path == "/api/body/calibrate") {
+        if (!live_body) {
+          body = "{\"error\":\"marg-recv runs without --body\"}";
+          return 409;
+        }
+        const auto at = query.find("in=");
+        const std::string val = at == std::string::npos ? "3" : query.substr(at + 3, query.find('&', at) - at - 3);
+        double in_s = 0.0;
+        std::string why;
+        const double now = marg_recv::receiver_seconds(Clock::now());
+        bool ok = parse_double(val.c_str(), in_s);
+        if (!ok) why = "in=" + val + ": not a number of seconds";
+        else ok = live_body->calibrate_now(now, in_s, why);
+        if (!ok) {
+          body = "{\"error\":" + marg_recv::json_string(why) + "}";
+          return 409;
+        }
+        body = live_body->json(now);
+        http->broadcast("body", body);
+        return 200;
+      }
       const bool start = path == "/api/cal/mag/start";
       if (!start && path != "/api/cal/mag/stop") {
         body = "{\"error\":\"no such action\"}";

@@ -6,7 +6,9 @@
 // page with an open stream never lets headless Chromium's virtual time run); ?node=ID
 // preselects a node; ?cal=auto&calstops=T1,T2,... runs the calibration panel by itself:
 // start on the first sample, stop once the node's time reaches T1 s, start again, stop at
-// T2, ..., and close the event stream after the last result (the buttons' own code paths).
+// T2, ..., and close the event stream after the last result (the buttons' own code paths);
+// ?bodycal=auto&bodyin=S presses the skeleton view's "calibrate now" (a window S s on) once a
+// pose is accepted, and closes the event stream once that window is decided.
 import * as THREE from '/three/build/three.module.js';
 
 const params = new URLSearchParams(location.search);
@@ -450,14 +452,41 @@ function drawJointPlots() {
   }
 }
 
+// "calibrate now": POST /api/body/calibrate?in=S; the states the step goes through after it.
+const bodyCalAuto = params.get('bodycal') === 'auto';
+const bodyIn = Number(params.get('bodyin') || 3);
+let bodyAsked = null;  // poses decided when "calibrate now" was pressed
+const bodySteps = [];
+const decided = (b) => b.poses_accepted + b.poses_refused;
+
+async function bodyCalibrate() {
+  bodyAsked = bodyState ? decided(bodyState) : 0;
+  try {
+    const r = await fetch('/api/body/calibrate?in=' + bodyIn, { method: 'POST' });
+    const j = await r.json();
+    $('body-request').textContent = j.error ? 'not started: ' + j.error : '';
+    if (!j.error) {
+      bodySteps.length = 0;  // from marg-recv's answer on (it holds the new window)
+      onBody(j);
+    }
+  } catch (e) {
+    $('body-request').textContent = 'marg-recv not reachable';
+  }
+}
+$('body-calibrate').addEventListener('click', bodyCalibrate);
+
 function onBody(b) {
   bodyState = b;
   jointPlots(b.columns);
   addJointRow(b);
+  if (bodyAsked !== null && bodySteps[bodySteps.length - 1] !== b.state) bodySteps.push(b.state);
+  $('body-calibrate').disabled = b.state === 'hold' || b.state === 'checking';
   const panel = $('body-panel');
   panel.hidden = false;
   panel.dataset.state = b.state;
   panel.dataset.rows = b.rows;
+  panel.dataset.poses = b.poses_accepted + ',' + b.poses_refused;
+  panel.dataset.steps = bodySteps.join(',');
   const step = $('body-step');
   step.dataset.state = b.state;
   step.textContent = b.instruction;
@@ -475,6 +504,12 @@ function onBody(b) {
   panel.dataset.t = b.row ? b.row.t.toFixed(6) : '';
   $('body-t').textContent = b.row ? b.row.t.toFixed(2) : '–';
   showBodyNodes();
+  if (bodyCalAuto && bodyAsked === null && b.state === 'accepted') {
+    bodyCalibrate();
+  } else if (bodyCalAuto && bodyAsked !== null && decided(b) > bodyAsked && (b.state === 'accepted' || b.state === 'refused')) {
+    es.close();
+    document.body.dataset.closed = 'true';
+  }
 }
 
 // Per segment: its node's link and alignment, from the receiver's stats (the nodes table's).

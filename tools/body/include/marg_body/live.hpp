@@ -6,6 +6,11 @@
 // empty (NaN) in a gap or where a segment has no data. A row goes out when every node with
 // data has reached it, or wait_s after it when one has not (a stalled or silent node: its
 // joints are empty there, the others go on); its samples that come later are counted late.
+// The pose window is the config's at first; request_pose() starts another at run time (the live
+// page's "calibrate now"): its samples are kept aside as they come, and once every node's data
+// has passed it the calibration runs on them. Accepted, it holds from the next row on; refused,
+// the calibration before it (if any) goes on, and without one the held data is let go until a
+// window is requested again.
 #pragma once
 
 #include <memory>
@@ -45,15 +50,26 @@ class LiveBody {
   /// sample that the live map, refitted, put before the one before on the receiver's clock is
   /// placed 1 µs after it (stepped_back_samples).
   void add(int node, double node_s, double t_host, const marg_host::RecordingRow& row);
-  /// The rows that are due at receiver time now (appended to out). Before the pose window has
-  /// passed there are none; then the calibration runs once: false when it refused (error says
-  /// why, as marg-body's would), after which nothing more is emitted.
+  /// The rows that are due at receiver time now (appended to out). Before the first pose window
+  /// has passed and been accepted there are none. Once every node's data has passed a window
+  /// the calibration runs: false when it refused (error says why, as marg-body's would).
   [[nodiscard]] bool poll(double now, std::vector<LiveRow>& out, std::string& error);
-  /// The end of the streams: everything still held goes out (calibrating first if need be).
+  /// The end of the streams: everything still held goes out (calibrating first if there has
+  /// been no calibration and a window is pending; a pending re-calibration is dropped).
   [[nodiscard]] bool finish(std::vector<LiveRow>& out, std::string& error);
+  /// A new pose window [start_s, start_s + the config's still_s] in receiver seconds, replacing
+  /// one that has not started. False with a reason when start_s is before now (its samples
+  /// were not kept) or not finite, or when a window has started and not been decided.
+  [[nodiscard]] bool request_pose(double now, double start_s, std::string& error);
 
   [[nodiscard]] bool calibrated() const { return calibrated_; }
+  /// The last calibration attempt was refused (calibrated() may still hold an earlier one).
   [[nodiscard]] bool refused() const { return refused_; }
+  [[nodiscard]] bool pose_pending() const { return pose_pending_; }
+  [[nodiscard]] double pose_start_s() const { return pose_start_s_; }  ///< the pending or last window
+  [[nodiscard]] double pose_end_s() const { return pose_start_s_ + cfg_.still_s; }
+  [[nodiscard]] std::size_t poses_accepted() const { return accepted_; }
+  [[nodiscard]] std::size_t poses_refused() const { return refusals_; }
   [[nodiscard]] double heading_deg() const { return cal_.heading_deg; }
   /// Per segment (config order): samples, restarts, rows before init, the pose's numbers.
   [[nodiscard]] const std::vector<NodeReport>& nodes() const { return reports_; }
@@ -76,6 +92,9 @@ class LiveBody {
   PoseCalibration cal_;
   bool calibrated_ = false;
   bool refused_ = false;
+  bool pose_pending_ = true;   ///< a window waits for its decision (at first the config's)
+  double pose_start_s_ = 0.0;  ///< receiver seconds
+  std::size_t accepted_ = 0, refusals_ = 0;
   long next_k_ = 0;  ///< the next grid instant, k / rate_hz
   bool have_k_ = false;
   double emitted_until_ = -1e300;  ///< the last row that went out

@@ -7,7 +7,8 @@
 // every sample left out (an unknown node, node time not increasing, late for its rows, frames
 // without the raw block) and those the live map's refit put before the one before (kept, 1 µs
 // after it). json() is the live page's view of it (the `body` event, issue 13): the guided
-// pose step (waiting, hold, accepted or refused with marg-body's reason), the model's
+// pose step (waiting, hold, accepted or refused with marg-body's reason; calibrate_now() starts
+// another pose window at run time, the page's "calibrate now"), the model's
 // segments and joints, and the last row that went out with each segment's orientation.
 // history_json() is the page's joint-angle plots' start (the `bodyhistory` event): the rows of
 // the last kPlotS seconds on the 0.1 s grid.
@@ -44,7 +45,11 @@ class BodyOutput {
   [[nodiscard]] bool finish();
   /// "marg-recv: body: ..." lines for the summary.
   void print_summary() const;
-  [[nodiscard]] bool refused() const { return body_.refused(); }
+  /// A pose window at now + in_s (the page's "calibrate now"); false with a reason (the window
+  /// running is not decided yet, or in_s is not within 0 … 60 s).
+  [[nodiscard]] bool calibrate_now(double now, double in_s, std::string& error);
+  /// Refused with no calibration accepted (marg-recv's exit status 3).
+  [[nodiscard]] bool refused() const { return body_.refused() && !body_.calibrated(); }
   /// The live page's `body` event at receiver time now (JSON; numbers as --body-out writes them).
   [[nodiscard]] std::string json(double now) const;
   /// The `bodyhistory` event: {"rows":[[t, angle...],...]}, the rows that went out in the last
@@ -60,10 +65,10 @@ class BodyOutput {
   marg_body::LiveBody body_;
   std::FILE* out_ = nullptr;
   std::string out_path_;
-  std::string refusal_;             ///< the calibration's refusal, as printed
+  std::string refusal_;             ///< the last calibration's refusal, as printed ("" once accepted)
   marg_body::LiveRow last_;         ///< the last row that went out (t_s < 0: none yet)
   std::deque<marg_body::LiveRow> plot_;  ///< history_json()'s rows (without segment_q)
-  bool reported_ = false;
+  std::size_t reported_ = 0;  ///< calibration attempts printed
   bool write_failed_ = false;
   std::size_t no_raw_ = 0;
 };
