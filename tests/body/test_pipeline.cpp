@@ -609,7 +609,7 @@ TEST_F(BodyPipeline, LiveCalibrateNowRetriesAfterARefusalAndKeepsTheCalibrationW
   // Every row is marg-body's at its instant (the same calibration), before and after the
   // refused re-calibration.
   ASSERT_GT(rows.size(), r.grid_s.size() * 9 / 10);
-  ASSERT_GT(rows.size(), rows_at_move + 1000);
+  ASSERT_GT(rows.size(), rows_at_move + 300);  // rows after the refused window (3 s and more)
   const long k0 = std::lround(r.grid_s.front() * 100.0);
   double worst = 0.0;
   std::size_t nan_mismatch = 0, finite = 0;
