@@ -99,7 +99,7 @@ TEST(BodyConfig, OtherRefusals) {
                              "\"sde\": \"right\", \"opensim_body\": \"humerus_r\"")),
             "body.json:5: unknown key \"sde\" (known: name, node, side, opensim_body)");
   EXPECT_EQ(error_of(replace(kGood, "\"kind\": \"2dof\"", "\"kidn\": \"2dof\"")),
-            "body.json:11: unknown key \"kidn\" (known: name, type, kind, parent, child)");
+            "body.json:11: unknown key \"kidn\" (known: name, type, kind, parent, child, flexion_window)");
   EXPECT_EQ(error_of(replace(kGood, "\"still_s\": 2", "\"stil_s\": 2")),
             "body.json:15: unknown key \"stil_s\" (known: start_s, still_s)");
   EXPECT_EQ(error_of(replace(kGood, "\"axis\": \"+x\"", "\"axis\": \"+x\", \"axes\": 1")),
@@ -111,4 +111,36 @@ TEST(BodyConfig, OtherRefusals) {
   std::string err;
   EXPECT_FALSE(load_body_config("/nonexistent/body.json", c, err));
   EXPECT_EQ(err, "/nonexistent/body.json: cannot open");
+}
+
+TEST(BodyConfig, FlexionWindowForTheFunctionalCalibration) {
+  const std::string with = replace(kGood, "\"child\": \"forearm_r\"}",
+                                   "\"child\": \"forearm_r\",\n     \"flexion_window\": {\"start_s\": 3, \"end_s\": 9.5}}");
+  BodyConfig c;
+  std::string err;
+  ASSERT_TRUE(parse_body_config(with, "body.json", c, err)) << err;
+  EXPECT_TRUE(c.joints[1].functional());
+  EXPECT_FALSE(c.joints[0].functional());
+  EXPECT_EQ(c.joints[1].flexion_start_s, 3.0);
+  EXPECT_EQ(c.joints[1].flexion_end_s, 9.5);
+  EXPECT_EQ(c.calibration_end_s(), 9.5);  // the pose ends at 2.5 s, the flexions later
+  ASSERT_TRUE(parse_body_config(kGood, "body.json", c, err)) << err;
+  EXPECT_EQ(c.calibration_end_s(), 2.5);
+  EXPECT_EQ(error_of(replace(with, "\"end_s\": 9.5", "\"end_s\": 2")),
+            "body.json:12: \"end_s\" must be after \"start_s\"");
+  EXPECT_EQ(error_of(replace(with, "\"start_s\": 3, ", "")), "body.json:12: \"start_s\" must be a number >= 0");
+  EXPECT_EQ(error_of(replace(with, "\"end_s\": 9.5", "\"end_s\": 9.5, \"ends\": 1")),
+            "body.json:12: unknown key \"ends\" (known: start_s, end_s)");
+  // Only an elbow or a knee (not a ball) has the one flexion axis the step finds.
+  const std::string on_wrist = replace(kGood, "\"child\": \"hand_r\"}",
+                                       "\"child\": \"hand_r\", \"flexion_window\": {\"start_s\": 3, \"end_s\": 9}}");
+  EXPECT_EQ(error_of(on_wrist),
+            "body.json:12: joint \"wrist_r\": a flexion window needs an elbow or knee of kind hinge or 2dof");
+  EXPECT_EQ(error_of(replace(with, "\"kind\": \"2dof\"", "\"kind\": \"ball\"")),
+            "body.json:12: joint \"elbow_r\": a flexion window needs an elbow or knee of kind hinge or 2dof");
+  // One axis per segment: a second window on a joint sharing a segment is refused.
+  const std::string twice = replace(replace(with, "\"type\": \"wrist\"", "\"type\": \"elbow\""), "\"child\": \"hand_r\"}",
+                                    "\"child\": \"hand_r\", \"flexion_window\": {\"start_s\": 3, \"end_s\": 9}}");
+  EXPECT_EQ(error_of(twice), "body.json:13: joint \"wrist_r\": segment \"forearm_r\" already takes its axis from the "
+                             "flexion window of \"elbow_r\"");
 }

@@ -668,3 +668,200 @@ TEST(BodyEvalJoints, ScoresAcrossTheWrapAndCountsWhatItSkips) {
   EXPECT_EQ(s[0].rows, 2u);
   EXPECT_NEAR(s[0].rmse_deg, 0.0, 1e-9);
 }
+
+// The functional calibration (pipeline.hpp) on upper-limb-reach with three calibration
+// flexions after the pose and the pose held imperfectly (the upper arm turned 15° about its
+// long axis): the capture is written once per ctest run by body_scenario_fixture_fc.
+class BodyFunctional : public BodyPipeline {
+ protected:
+  static std::string fdir;
+  static void SetUpTestSuite() {
+    BodyPipeline::SetUpTestSuite();
+    fdir = dir_of("ulr_fc");
+    if (std::filesystem::exists(fdir + "/body.json")) return;
+    LimbScenarioOptions o;
+    o.seed = 2;
+    o.motion_s = MARG_BODY_TEST_FC_MOTION_S;
+    o.rate_hz = MARG_BODY_TEST_RATE_HZ;
+    o.calib_flexions = 3;
+    o.pose_axial_deg = 15.0;
+    std::string err;
+    ASSERT_TRUE(write_upper_limb_reach(o, fdir, err)) << err;
+  }
+  static BodyConfig fconfig() {
+    BodyConfig c;
+    std::string err;
+    EXPECT_TRUE(load_body_config(fdir + "/body.json", c, err)) << err;
+    return c;
+  }
+  /// The hinge (segment Z) axis in the sensor's frame from truth_mount.csv (sensor → segment).
+  static Vec3d true_axis(int node) {
+    std::ifstream f(fdir + "/truth_mount.csv");
+    std::string line;
+    std::getline(f, line);
+    while (std::getline(f, line)) {
+      int id = 0;
+      double w = 0, x = 0, y = 0, z = 0;
+      if (std::sscanf(line.c_str(), "%d,%lf,%lf,%lf,%lf", &id, &w, &x, &y, &z) == 5 && id == node)
+        return marg::rotation_matrix(Quatd(w, x, y, z)).transpose() * Vec3d::UnitZ();
+    }
+    ADD_FAILURE() << "node " << node << " not in truth_mount.csv";
+    return Vec3d::Zero();
+  }
+  static std::map<std::string, double> fscore(const PipelineResult& r) {
+    const std::string keep = dir;
+    dir = fdir;
+    std::map<std::string, double> m = score(r);
+    dir = keep;
+    return m;
+  }
+};
+std::string BodyFunctional::fdir;
+
+TEST_F(BodyFunctional, RecoversTheElbowAxisWithin2DegreesAndBeatsThePoseAlone) {
+  const BodyConfig cfg = fconfig();
+  ASSERT_TRUE(cfg.joints[1].functional());
+  PreparedCapture prep;
+  std::string err;
+  ASSERT_TRUE(prepare_capture(cfg, files(fdir), PipelineOptions{}, prep, err)) << err;
+  PipelineResult fr, pr;
+  ASSERT_TRUE(finish_pipeline(cfg, prep, PipelineOptions{}, fr, err)) << err;
+  PipelineOptions pose_only;
+  pose_only.functional = false;
+  ASSERT_TRUE(finish_pipeline(cfg, prep, pose_only, pr, err)) << err;
+  EXPECT_TRUE(pr.functional.empty());
+  ASSERT_EQ(fr.functional.size(), 1u);
+  const FunctionalReport& f = fr.functional[0];
+  ASSERT_TRUE(f.applied) << f.reason;
+  const auto err_deg = [](const Vec3d& a, const Vec3d& b) {
+    return std::acos(std::min(1.0, std::fabs(a.normalized().dot(b.normalized())))) / kDeg;
+  };
+  const double e_parent = err_deg(f.axis_parent, true_axis(2)), e_child = err_deg(f.axis_child, true_axis(3));
+  const std::map<std::string, double> fs = fscore(fr), ps = fscore(pr);
+  std::printf("functional elbow: axis error upper arm %.2f deg, forearm %.2f deg; residual %.2f dps, conditioning %.4f, "
+              "flexion range %.1f deg, mountings moved %.1f / %.1f deg\n",
+              e_parent, e_child, f.residual_dps, f.conditioning, f.flexion_range_deg, f.parent_change_deg,
+              f.child_change_deg);
+  std::printf("RMSE functional / pose only: elbow flexion %.3f / %.3f, pronation %.3f / %.3f, shoulder elevation %.3f / %.3f, "
+              "shoulder rotation_xzy %.3f / %.3f deg\n",
+              fs.at("elbow_r_flexion"), ps.at("elbow_r_flexion"), fs.at("elbow_r_pronation"), ps.at("elbow_r_pronation"),
+              fs.at("shoulder_r_elevation"), ps.at("shoulder_r_elevation"), fs.at("shoulder_r_rotation_xzy"),
+              ps.at("shoulder_r_rotation_xzy"));
+  EXPECT_LT(e_parent, 2.0);
+  EXPECT_LT(e_child, 2.0);
+  EXPECT_GT(f.samples, 500u);
+  // The scenario's flexions go 0–100° (the gyros' integral, so within a few degrees).
+  EXPECT_NEAR(f.flexion_range_deg, 100.0, 5.0);
+  // Each mounting moved by about the pose's 15° error (plus what the pose alone got wrong).
+  EXPECT_GT(f.parent_change_deg, 10.0);
+  EXPECT_GT(f.child_change_deg, 10.0);
+  // The issue's targets with the functional step; the pose alone misses pronation.
+  EXPECT_LE(fs.at("elbow_r_flexion"), 2.0);
+  EXPECT_LE(fs.at("elbow_r_pronation"), 3.0);
+  EXPECT_LE(fs.at("shoulder_r_elevation"), 3.0);
+  EXPECT_GT(ps.at("elbow_r_pronation"), 6.0);
+  EXPECT_LT(fs.at("elbow_r_pronation"), ps.at("elbow_r_pronation") / 2.0);
+  EXPECT_LT(fs.at("elbow_r_flexion"), ps.at("elbow_r_flexion"));
+  EXPECT_LT(fs.at("shoulder_r_rotation_xzy"), ps.at("shoulder_r_rotation_xzy") / 2.0);
+
+  // marg-recv --body runs the same step: LiveBody on the same samples gives the same rows
+  // and the same report, and no row goes out before the flexion window has ended.
+  PipelineResult r;
+  ASSERT_TRUE(run_pipeline(cfg, files(fdir), PipelineOptions{}, r, err)) << err;
+  LiveBody live;
+  ASSERT_TRUE(live.init(cfg, PipelineOptions{}, 0.2, err)) << err;
+  std::vector<LiveRow> rows;
+  std::size_t rows_before = 0;
+  const std::string keep = dir;
+  dir = fdir;
+  const std::vector<LiveItem> items = live_items(cfg, r);
+  dir = keep;
+  ASSERT_FALSE(items.empty());
+  double next_poll = items.front().t_host;
+  for (const LiveItem& it : items) {
+    if (it.t_host >= next_poll) {
+      ASSERT_TRUE(live.poll(it.t_host, rows, err)) << err;
+      if (it.t_host < cfg.calibration_end_s()) rows_before = rows.size();
+      next_poll += 0.01;
+    }
+    live.add(it.node, it.row.t_s, it.t_host, it.row);
+  }
+  ASSERT_TRUE(live.finish(rows, err)) << err;
+  EXPECT_EQ(rows_before, 0u);
+  ASSERT_TRUE(live.calibrated());
+  ASSERT_EQ(live.functional().size(), 1u);
+  EXPECT_TRUE(live.functional()[0].applied);
+  EXPECT_LT((live.functional()[0].axis_parent - f.axis_parent).norm(), 1e-12);
+  EXPECT_LT((live.functional()[0].axis_child - f.axis_child).norm(), 1e-12);
+  ASSERT_EQ(rows.size(), r.grid_s.size());
+  double worst = 0.0;
+  std::size_t nan_mismatch = 0;
+  for (std::size_t g = 0; g < rows.size(); ++g)
+    for (std::size_t c = 0; c < r.columns.size(); ++c) {
+      const double a = rows[g].angles_deg[c], b = r.angles_deg[g][c];
+      if (std::isnan(a) != std::isnan(b)) ++nan_mismatch;
+      else if (!std::isnan(a)) worst = std::max(worst, std::fabs(a - b));
+    }
+  EXPECT_EQ(nan_mismatch, 0u);
+  EXPECT_LT(worst, 1e-9);
+}
+
+TEST_F(BodyFunctional, RefusesTooLittleFlexionANonHingeAndAStillParent) {
+  BodyConfig cfg = fconfig();
+  PreparedCapture prep;
+  std::string err;
+  ASSERT_TRUE(prepare_capture(cfg, files(fdir), PipelineOptions{}, prep, err)) << err;
+  PipelineResult r;
+  const auto refusal = [&](double from, double to, const PipelineOptions& o) {
+    BodyConfig c = cfg;
+    c.joints[1].flexion_start_s = from;
+    c.joints[1].flexion_end_s = to;
+    std::string e;
+    EXPECT_FALSE(finish_pipeline(c, prep, o, r, e));
+    return e;
+  };
+  // The window over the still pose: nothing to find an axis from.
+  std::string e = refusal(0.5, 3.5, PipelineOptions{});
+  EXPECT_EQ(e.rfind("calibration: functional, joint elbow_r: hinge axis: too little flexion", 0), 0u) << e;
+  // Over the movement the forearm also pronates and the wrist moves: not a hinge.
+  const double move = cfg.joints[1].flexion_end_s + 0.5;
+  e = refusal(move + 1.0, move + 4.0, PipelineOptions{});
+  EXPECT_NE(e.find("not a hinge between these sensors"), std::string::npos) << e;
+  // The flexions themselves, but more range asked than they have (marg-body --min-flexion).
+  PipelineOptions more;
+  more.functional_opts.min_flexion_deg = 150.0;
+  e = refusal(cfg.joints[1].flexion_start_s, cfg.joints[1].flexion_end_s, more);
+  EXPECT_NE(e.find("too little flexion in the window"), std::string::npos) << e;
+  EXPECT_NE(e.find("need 150.0"), std::string::npos) << e;
+  std::printf("refusals: %s\n", e.c_str());
+
+  // The parent held still while the child flexes about its sensor's z: the child's axis is
+  // found, the parent's is not determined by the gyros: refused, naming the segment to move.
+  const std::string two = R"({"segments": [{"name": "upper_arm_r", "node": 2, "side": "right"},
+    {"name": "forearm_r", "node": 3, "side": "right"}],
+    "joints": [{"name": "elbow_r", "type": "elbow", "kind": "hinge", "parent": "upper_arm_r", "child": "forearm_r",
+                "flexion_window": {"start_s": 3, "end_s": 10}}],
+    "heading": {"segment": "upper_arm_r", "axis": "+x"}, "calibration": {"start_s": 0, "still_s": 2}})";
+  BodyConfig c2;
+  ASSERT_TRUE(parse_body_config(two, "two.json", c2, err)) << err;
+  std::vector<NodeSeries> data(2);
+  for (int k = 0; k <= 1000; ++k) {
+    const double t = 0.01 * k;
+    const double rate = t > 3.0 ? 50.0 * kDeg * (2.0 * 3.14159265358979323846 / 2.5) * std::sin(2.0 * 3.14159265358979323846 * (t - 3.0) / 2.5) : 0.0;
+    for (NodeSeries& d : data) {
+      d.raw_t_host.push_back(t);
+      d.acc.push_back(Vec3d(0.0, 9.81, 0.0));
+    }
+    const Vec3d noise(0.2 * kDeg * std::sin(7.1 * t), 0.2 * kDeg * std::sin(5.3 * t + 1.0), 0.2 * kDeg * std::sin(3.7 * t + 2.0));
+    data[0].gyr.push_back(noise);
+    data[1].gyr.push_back(Vec3d(0.0, 0.0, rate) + noise);
+  }
+  std::vector<NodeReport> nodes(2);
+  for (NodeReport& n : nodes) n.present = true;
+  PoseCalibration cal;
+  cal.mount.assign(2, marg::quat_identity<double>());
+  ASSERT_FALSE(calibrate_functional(c2, data, PipelineOptions{}, nodes, cal, err));
+  EXPECT_EQ(err.rfind("calibration: functional, joint elbow_r: the axis is not determined", 0), 0u) << err;
+  EXPECT_NE(err.find("move the upper_arm_r too while flexing"), std::string::npos) << err;
+  std::printf("still parent: %s\n", err.c_str());
+}

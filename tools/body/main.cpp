@@ -27,6 +27,8 @@ int usage(int rc) {
                "  --heading-correction  turn each hinge / 2-DoF joint's child about the vertical\n"
                "                so the joint constraint holds (no magnetometer at the joint)\n"
                "  --heading-window S  its window (default 4), --heading-min-sensitivity X (0.15)\n"
+               "  --no-functional  ignore the config's flexion windows: the pose alone\n"
+               "  --min-flexion DEG  flexion range a flexion window must show (default 30)\n"
                "writes DIR/joints.csv, DIR/orientations.sto, DIR/calibration.sto\n"
                "exit status: 0 done, 1 a data error, 2 a usage error, 3 the calibration refused\n");
   return rc;
@@ -71,6 +73,10 @@ int main(int argc, char** argv) {
       if (!number(argv[++i], o.heading.window_s) || !(o.heading.window_s > 0.0)) return usage(2);
     } else if (a == "--heading-min-sensitivity" && has) {
       if (!number(argv[++i], o.heading.min_sensitivity) || !(o.heading.min_sensitivity >= 0.0)) return usage(2);
+    } else if (a == "--no-functional") {
+      o.functional = false;
+    } else if (a == "--min-flexion" && has) {
+      if (!number(argv[++i], o.functional_opts.min_flexion_deg) || !(o.functional_opts.min_flexion_deg >= 0.0)) return usage(2);
     } else if (a == "--set" && has) {
       o.filter_sets.push_back(argv[++i]);
     } else if (!a.empty() && a[0] == '-') {
@@ -113,6 +119,17 @@ int main(int argc, char** argv) {
       std::printf("  gap %.3f … %.3f s\n", n.gaps[g].from_s, n.gaps[g].to_s);
   }
   std::printf("heading in the pose: %.1f deg from north towards west\n", r.heading_deg);
+  for (const FunctionalReport& f : r.functional) {
+    if (!f.applied) {
+      std::printf("functional %-10s not applied: %s (the pose's mounting kept)\n", f.joint.c_str(), f.reason.c_str());
+      continue;
+    }
+    std::printf("functional %-10s samples=%zu residual=%.2f dps conditioning=%.3g flexion range=%.1f deg"
+                " | axis parent (%.3f %.3f %.3f) child (%.3f %.3f %.3f) | mounting moved from the pose's by %.1f / %.1f deg\n",
+                f.joint.c_str(), f.samples, f.residual_dps, f.conditioning, f.flexion_range_deg, f.axis_parent[0],
+                f.axis_parent[1], f.axis_parent[2], f.axis_child[0], f.axis_child[1], f.axis_child[2],
+                f.parent_change_deg, f.child_change_deg);
+  }
   for (const HeadingReport& h : r.heading) {
     if (!h.applied) {
       std::printf("heading correction %-10s not applied: %s\n", h.joint.c_str(), h.reason.c_str());

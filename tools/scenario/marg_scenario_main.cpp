@@ -1,6 +1,7 @@
 // marg-scenario: writes a synthetic recording with exact truth (NWU) in the project's format,
 // from a named scenario or a description file. Same seed → the same file, byte for byte.
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -30,7 +31,11 @@ int usage(int rc) {
                "               --duration is the movement part, --errors off|calibrated,\n"
                "               --base-heading-error DEG turns the thorax sensor's heading axis,\n"
                "               --forearm-dipole M puts a 0.5 A m^2 magnet M metres from the forearm\n"
-               "               sensor from the movement's start (a disturbed field there)\n");
+               "               sensor from the movement's start (a disturbed field there),\n"
+               "               --calib-flexions N: N elbow flexions after the pose for the\n"
+               "               functional calibration (body.json's elbow flexion_window),\n"
+               "               --pose-axial-error DEG: the upper arm turned DEG about its long\n"
+               "               axis while the pose is held (and the flexions)\n");
   return rc;
 }
 
@@ -57,6 +62,8 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 0;
   bool have_seed = false;
   double rate = 0.0, mag_rate = 0.0, duration = 0.0, base_heading_error = 0.0, forearm_dipole = 0.0;
+  double pose_axial_error = 0.0;
+  int calib_flexions = 0;
   const char* errors = nullptr;
   for (int i = 1; i < argc; ++i) {
     const char* a = argv[i];
@@ -100,6 +107,18 @@ int main(int argc, char** argv) {
       else if (std::strcmp(v, "on") != 0) return usage(2);
     } else if (!std::strcmp(a, "--forearm-dipole") && has_value) {
       if (!parse_number(argv[++i], forearm_dipole) || !(forearm_dipole > 0.0)) return usage(2);
+    } else if (!std::strcmp(a, "--calib-flexions") && has_value) {
+      double n = 0.0;
+      if (!parse_number(argv[++i], n) || n < 1.0 || n > 20.0 || n != std::floor(n)) {
+        std::fprintf(stderr, "marg-scenario: --calib-flexions N takes a whole number 1..20\n");
+        return 2;
+      }
+      calib_flexions = static_cast<int>(n);
+    } else if (!std::strcmp(a, "--pose-axial-error") && has_value) {
+      if (!parse_number(argv[++i], pose_axial_error) || std::fabs(pose_axial_error) > 45.0) {
+        std::fprintf(stderr, "marg-scenario: --pose-axial-error DEG takes -45..45\n");
+        return 2;
+      }
     } else if (!std::strcmp(a, "--base-heading-error") && has_value) {
       if (!parse_number(argv[++i], base_heading_error)) return usage(2);
     } else if (!std::strcmp(a, "--errors") && has_value) {
@@ -117,6 +136,8 @@ int main(int argc, char** argv) {
     lo.seed = seed;
     lo.base_heading_error_deg = base_heading_error;
     lo.forearm_dipole_m = forearm_dipole;
+    lo.calib_flexions = calib_flexions;
+    lo.pose_axial_deg = pose_axial_error;
     if (duration > 0.0) lo.motion_s = duration;
     if (rate > 0.0) lo.rate_hz = rate;
     if (mag_rate > 0.0) lo.mag_rate_hz = mag_rate;
@@ -134,7 +155,7 @@ int main(int argc, char** argv) {
       return 1;
     }
     std::fprintf(stderr, "marg-scenario: upper-limb-reach seed %llu: %.1f s, 4 nodes -> %s/\n",
-                 static_cast<unsigned long long>(seed), marg_body::limb_duration(lo.motion_s), out.c_str());
+                 static_cast<unsigned long long>(seed), marg_body::limb_duration(lo), out.c_str());
     return 0;
   }
   ScenarioSpec spec;

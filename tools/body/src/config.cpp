@@ -193,6 +193,13 @@ std::vector<std::size_t> free_angles(JointType t, JointKind k) {
 
 }  // namespace
 
+double BodyConfig::calibration_end_s() const {
+  double end = calibration_start_s + still_s;
+  for (const JointConfig& j : joints)
+    if (j.functional()) end = std::max(end, j.flexion_end_s);
+  return end;
+}
+
 const char* to_string(JointKind k) {
   switch (k) {
     case JointKind::Hinge: return "hinge";
@@ -291,7 +298,7 @@ bool parse_body_config(const std::string& text, const std::string& file, BodyCon
     const std::string at = "/joints/" + std::to_string(i);
     const json& j = joints[i];
     if (!j.is_object()) return c.fail(at, "a joint must be an object");
-    if (!known_keys(j, at, {"name", "type", "kind", "parent", "child"})) return false;
+    if (!known_keys(j, at, {"name", "type", "kind", "parent", "child", "flexion_window"})) return false;
     JointConfig jc;
     std::string type, kind, parent, child;
     if (!get_string(c, j, at, "name", jc.name) || !get_string(c, j, at, "type", type) ||
@@ -314,6 +321,26 @@ bool parse_body_config(const std::string& text, const std::string& file, BodyCon
     if (jc.parent == jc.child) return c.fail(at + "/child", "joint \"" + jc.name + "\": parent and child are the same segment");
     jc.side = out.segments[jc.child].side == SegmentSide::Left ? Side::Left : Side::Right;
     jc.angles = free_angles(jc.type, jc.kind);
+    if (j.contains("flexion_window")) {
+      const json& w = j["flexion_window"];
+      const std::string wat = at + "/flexion_window";
+      if (!w.is_object()) return c.fail(wat, "\"flexion_window\" must be an object");
+      if (!known_keys(w, wat, {"start_s", "end_s"})) return false;
+      for (const char* key : {"start_s", "end_s"})
+        if (!w.contains(key) || !w[key].is_number() || w[key].get<double>() < 0.0)
+          return c.fail(w.contains(key) ? wat + "/" + key : wat, std::string("\"") + key + "\" must be a number >= 0");
+      jc.flexion_start_s = w["start_s"].get<double>();
+      jc.flexion_end_s = w["end_s"].get<double>();
+      if (!(jc.flexion_end_s > jc.flexion_start_s)) return c.fail(wat + "/end_s", "\"end_s\" must be after \"start_s\"");
+      if ((jc.type != JointType::Elbow && jc.type != JointType::Knee) || jc.kind == JointKind::Ball)
+        return c.fail(wat, "joint \"" + jc.name + "\": a flexion window needs an elbow or knee of kind hinge or 2dof");
+      for (const JointConfig& o : out.joints)
+        if (o.functional())
+          for (std::size_t s : {o.parent, o.child})
+            if (s == jc.parent || s == jc.child)
+              return c.fail(wat, "joint \"" + jc.name + "\": segment \"" + out.segments[s].name +
+                                     "\" already takes its axis from the flexion window of \"" + o.name + "\"");
+    }
     out.joints.push_back(jc);
   }
 

@@ -23,6 +23,8 @@ constexpr double kHold = 4.0;  // still reference pose at the start
 constexpr double kRamp = 2.0;  // envelope rise and fall
 constexpr double kHeadingDeg = 25.0;  // the subject faces 25° west of magnetic north
 constexpr int kNodes = 4;
+constexpr double kFlexCycle = 2.5;  // one calibration flexion
+constexpr double kFlexPause = 0.5;  // still between the flexions and the movement
 
 const char* kBodyJson = R"json({
   "name": "upper-limb-reach (right arm)",
@@ -48,8 +50,28 @@ double smooth01(double s) {
   return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
 }
 
-double envelope(double t, double motion_s) {
-  return smooth01((t - kHold) / kRamp) * smooth01((kHold + motion_s + kRamp - t) / kRamp);
+/// The phases: the pose (0 … kHold), the calibration flexions if any (kFlexCycle each, then
+/// kFlexPause still), the movement.
+struct Timing {
+  double motion_s = 40.0;
+  int flexions = 0;
+  double pose_axial_deg = 0.0;
+  [[nodiscard]] double flex_s() const { return flexions > 0 ? kFlexCycle * flexions : 0.0; }
+  [[nodiscard]] double move_start() const { return kHold + (flexions > 0 ? flex_s() + kFlexPause : 0.0); }
+  [[nodiscard]] double duration() const { return move_start() + motion_s + 2.0 * kRamp; }
+};
+
+Timing timing_of(const LimbScenarioOptions& o) {
+  Timing t;
+  t.motion_s = o.motion_s;
+  t.flexions = o.calib_flexions;
+  t.pose_axial_deg = o.pose_axial_deg;
+  return t;
+}
+
+double envelope(double t, const Timing& tm) {
+  const double t0 = tm.move_start();
+  return smooth01((t - t0) / kRamp) * smooth01((t0 + tm.motion_s + kRamp - t) / kRamp);
 }
 
 Mat3d from_columns(const Vec3d& x, const Vec3d& y, const Vec3d& z) {
@@ -72,19 +94,37 @@ struct ChainState {
   double activity = 0.0;  // the movement envelope, 0 still … 1
 };
 
-ChainState chain(double t, double motion_s) {
-  const double e = envelope(t, motion_s);
-  const double tau = t - kHold;
+ChainState chain(double t, const Timing& tm) {
+  const double e = envelope(t, tm);
+  const double tau = t - tm.move_start();
   const double w = 2.0 * kPi;
   ChainState c;
   c.activity = e;
   c.r[0] = body_frame() * compose({2, 0, 1}, Vec3d(4.0 * std::sin(w * 0.10 * tau), 3.0 * std::sin(w * 0.07 * tau),
                                                    5.0 * std::sin(w * 0.05 * tau)) * (e * kDeg));
-  const Vec3d shoulder(e * (30.0 + 35.0 * std::sin(w * 0.05 * tau)) * kDeg,
-                       e * (40.0 - 30.0 * std::cos(w * 0.09 * tau)) * kDeg,
-                       e * 25.0 * std::sin(w * 0.07 * tau) * kDeg);
+  Vec3d shoulder(e * (30.0 + 35.0 * std::sin(w * 0.05 * tau)) * kDeg,
+                 e * (40.0 - 30.0 * std::cos(w * 0.09 * tau)) * kDeg,
+                 e * 25.0 * std::sin(w * 0.07 * tau) * kDeg);
+  if (tm.pose_axial_deg != 0.0) shoulder[2] += (1.0 - e) * tm.pose_axial_deg * kDeg;
+  double flex_deg = e * 70.0 * (1.0 - std::cos(w * 0.20 * tau));
+  // The calibration flexions: the elbow 0–100° and back per cycle, pronation held, while the
+  // upper arm swings forward and back (about its Z), sideways (about its X) and turns about
+  // its long axis (a parent held still, or turning about one axis only, leaves its hinge axis
+  // poorly determined); every term starts and ends at rest.
+  const double tf = t - kHold;
+  double swing_deg = 0.0, side_deg = 0.0;
+  if (tm.flexions > 0 && tf > 0.0 && tf < tm.flex_s()) {
+    const double win = 0.5 * (1.0 - std::cos(w * tf / tm.flex_s()));
+    shoulder[2] += 20.0 * win * std::sin(w * tf / 1.9) * kDeg;
+    swing_deg = 25.0 * win * std::sin(w * tf / 3.1);
+    side_deg = 15.0 * win * std::sin(w * tf / 2.3);
+    flex_deg += 50.0 * (1.0 - std::cos(w * tf / kFlexCycle));
+    c.activity = std::max(c.activity, win);
+  }
   c.r[1] = c.r[0] * joint_rotation(JointType::Shoulder, Side::Right, shoulder);
-  c.elbow_flex = e * 70.0 * (1.0 - std::cos(w * 0.20 * tau)) * kDeg;
+  if (swing_deg != 0.0 || side_deg != 0.0)
+    c.r[1] = c.r[1] * axis_rotation(2, swing_deg * kDeg) * axis_rotation(0, side_deg * kDeg);
+  c.elbow_flex = flex_deg * kDeg;
   const Vec3d elbow(c.elbow_flex, 0.0, e * (55.0 - 65.0 * std::cos(w * 0.13 * tau)) * kDeg);
   c.r[2] = c.r[1] * joint_rotation(JointType::Elbow, Side::Right, elbow);
   const Vec3d wrist(e * 25.0 * std::sin(w * 0.17 * tau) * kDeg, e * 10.0 * std::sin(w * 0.23 * tau) * kDeg, 0.0);
@@ -137,10 +177,20 @@ bool fail(std::string& error, const std::string& msg) {
 
 }  // namespace
 
-double limb_duration(double motion_s) { return kHold + motion_s + 2.0 * kRamp; }
+double limb_duration(double motion_s) {
+  LimbScenarioOptions o;
+  o.motion_s = motion_s;
+  return limb_duration(o);
+}
+double limb_duration(const LimbScenarioOptions& o) { return timing_of(o).duration(); }
 
 LimbPose limb_truth_pose(double t, double motion_s) {
-  const ChainState c = chain(t, motion_s);
+  LimbScenarioOptions o;
+  o.motion_s = motion_s;
+  return limb_truth_pose(t, o);
+}
+LimbPose limb_truth_pose(double t, const LimbScenarioOptions& o) {
+  const ChainState c = chain(t, timing_of(o));
   LimbPose p;
   for (int i = 0; i < 4; ++i) p.seg[i] = marg::quat_from_matrix(c.r[i]);
   return p;
@@ -149,25 +199,36 @@ LimbPose limb_truth_pose(double t, double motion_s) {
 bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir, std::string& error) {
   if (!(o.motion_s > 0.0) || !(o.rate_hz > 0.0) || !(o.mag_rate_hz > 0.0))
     return fail(error, "motion duration and rates must be > 0");
+  if (o.calib_flexions < 0 || o.calib_flexions > 20) return fail(error, "calibration flexions must be 0 … 20");
+  const Timing tm = timing_of(o);
+  // With calibration flexions the elbow gets their window (the functional step, pipeline.hpp).
+  std::string body_json = kBodyJson;
+  if (tm.flexions > 0) {
+    const std::string child = "\"child\": \"forearm_r\"}";
+    char win[160];
+    std::snprintf(win, sizeof win, "\"child\": \"forearm_r\",\n     \"flexion_window\": {\"start_s\": %.1f, \"end_s\": %.1f}}",
+                  kHold, kHold + tm.flex_s());
+    body_json.replace(body_json.find(child), child.size(), win);
+  }
   BodyConfig cfg;
-  if (!parse_body_config(kBodyJson, "body.json", cfg, error)) return false;
+  if (!parse_body_config(body_json, "body.json", cfg, error)) return false;
   {
     std::ofstream f(dir + "/body.json");
-    if (!(f << kBodyJson)) return fail(error, "cannot write " + dir + "/body.json");
+    if (!(f << body_json)) return fail(error, "cannot write " + dir + "/body.json");
   }
-  const double duration = limb_duration(o.motion_s);
+  const double duration = tm.duration();
   // The earth's field alone (homogeneous), or with a magnet near the forearm (the options'
   // forearm_dipole_m): it comes in as the movement starts, from the forearm sensor's position
   // then towards the subject's right, and stays, swaying; every sensor sees it where it is.
   marg_scenario::MagneticEnvironment env;
   if (o.forearm_dipole_m > 0.0) {
     marg_scenario::DipoleEpisode d;
-    d.t_on_s = kHold;
+    d.t_on_s = tm.move_start();
     d.t_off_s = duration + 1.0;
     d.dist_m = o.forearm_dipole_m;
     d.moment_Am2 = o.forearm_dipole_Am2;
     d.dir = Vec3d(body_frame() * Vec3d::UnitZ());
-    d.ref = chain(kHold, o.motion_s).sensor_p[2];
+    d.ref = chain(tm.move_start(), tm).sensor_p[2];
     env.magnets.push_back(d);
   }
   const Vec3d up(0.0, 0.0, 1.0);
@@ -175,6 +236,8 @@ bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir
 
   std::ofstream clock_file(dir + "/truth_clock.csv");
   clock_file << "node,offset_s,drift_ppm,start_s\n";
+  std::ofstream mount_file(dir + "/truth_mount.csv");
+  mount_file << "node,w,x,y,z\n";
   for (int i = 0; i < kNodes; ++i) {
     const int id = cfg.segments[static_cast<std::size_t>(i)].node;
     const std::uint64_t node_seed = marg_scenario::derive_seed(o.seed, 1000 + static_cast<std::uint64_t>(id));
@@ -210,6 +273,11 @@ bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir
       m.wobble_hz[k] = rng.uniform(0.5, 2.0);
       m.wobble_phase[k] = rng.uniform(0.0, 2.0 * kPi);
     }
+    {
+      const Quatd q = marg::quat_from_matrix(m.fixed);
+      std::snprintf(line, sizeof line, "%d,%.9f,%.9f,%.9f,%.9f\n", id, q[0], q[1], q[2], q[3]);
+      mount_file << line;
+    }
     m.skin_slide = i == 2;
     m.noise = o.mount_noise;
 
@@ -231,7 +299,7 @@ bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir
     const std::int64_t dt_us = std::llround(1e6 / o.rate_hz);
     const std::int64_t mag_dt_us = std::llround(1e6 / o.mag_rate_hz);
     const auto true_time = [&](std::int64_t node_us) { return (static_cast<double>(node_us) * 1e-6 - offset) / rate; };
-    const auto sensor_at = [&](double t) { return m.sensor_rotation(chain(t, o.motion_s), i, t); };
+    const auto sensor_at = [&](double t) { return m.sensor_rotation(chain(t, tm), i, t); };
     const std::int64_t first_us = static_cast<std::int64_t>(std::ceil((offset + rate * start) * 1e6));
     std::int64_t next_mag_us = (first_us / mag_dt_us) * mag_dt_us;
     Vec3d mag_held = Vec3d::Zero();
@@ -241,20 +309,20 @@ bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir
       const std::int64_t node_us = first_us + k * dt_us;
       const double t = true_time(node_us);
       if (t > duration) break;
-      const ChainState c = chain(t, o.motion_s);
+      const ChainState c = chain(t, tm);
       const Mat3d r = m.sensor_rotation(c, i, t);
       const Quatd q = marg::quat_from_matrix(r);
       const Vec3d gyr_true = marg_scenario::quat_log_rotvec(marg::quat_from_matrix(Mat3d(prev_r.transpose() * r))) / (t - prev_t);
       // Linear acceleration of the sensor: central difference of the closed-form position.
       const double h = 1e-3;
-      const Vec3d a_lin = (chain(t + h, o.motion_s).sensor_p[i] - 2.0 * c.sensor_p[i] + chain(t - h, o.motion_s).sensor_p[i]) / (h * h);
+      const Vec3d a_lin = (chain(t + h, tm).sensor_p[i] - 2.0 * c.sensor_p[i] + chain(t - h, tm).sensor_p[i]) / (h * h);
       const Vec3d acc_true = r.transpose() * (g * up + a_lin);
       bool fresh = false;
       while (next_mag_us <= node_us) {
-        const double tm = true_time(next_mag_us);
-        const Mat3d rm = next_mag_us == node_us ? r : sensor_at(tm);
-        const Vec3d pm = next_mag_us == node_us ? c.sensor_p[i] : chain(tm, o.motion_s).sensor_p[i];
-        mag_held = mag.measure(Vec3d(rm.transpose() * env.field_uT(tm, pm)));
+        const double t_mag = true_time(next_mag_us);
+        const Mat3d rm = next_mag_us == node_us ? r : sensor_at(t_mag);
+        const Vec3d pm = next_mag_us == node_us ? c.sensor_p[i] : chain(t_mag, tm).sensor_p[i];
+        mag_held = mag.measure(Vec3d(rm.transpose() * env.field_uT(t_mag, pm)));
         fresh = true;
         next_mag_us += mag_dt_us;
       }
@@ -294,7 +362,7 @@ bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir
   const long n = static_cast<long>(std::floor(duration * 100.0 + 1e-9));
   for (long k = 0; k <= n; ++k) {
     const double t = static_cast<double>(k) * 0.01;
-    const ChainState c = chain(t, o.motion_s);
+    const ChainState c = chain(t, tm);
     std::fprintf(tj, "%.6f", t);
     for (const JointConfig& j : cfg.joints) {
       const std::vector<double> a = joint_angles(j.type, j.side, Mat3d(c.r[j.parent].transpose() * c.r[j.child]));
@@ -303,6 +371,9 @@ bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir
     std::fprintf(tj, "\n");
   }
   if (std::fclose(tj) != 0) return fail(error, "write error on truth_joints.csv");
+  mount_file.close();
+  clock_file.close();
+  if (!mount_file || !clock_file) return fail(error, "write error on truth_mount.csv or truth_clock.csv");
   return true;
 }
 

@@ -70,11 +70,18 @@ void LiveBody::add(int node, double node_s, double t_host, const marg_host::Reco
   ++rep.samples;
   const std::size_t had_q = n.series.q.size();
   n.filter.feed(node_s, t_host, row, n.series, rep);
-  // The pose window's samples aside (the series is trimmed as rows go out).
-  if (pose_pending_ && t_host >= pose_start_s_ && t_host <= pose_end_s()) {
+  // The pose window's samples aside (the series is trimmed as rows go out), and until the
+  // functional step has run, those of the flexion windows.
+  const bool in_pose = pose_pending_ && t_host >= pose_start_s_ && t_host <= pose_end_s();
+  bool in_flexion = false;
+  if (!functional_done_)
+    for (const JointConfig& j : cfg_.joints)
+      in_flexion = in_flexion || (j.functional() && t_host >= j.flexion_start_s && t_host <= j.flexion_end_s);
+  if (in_pose || in_flexion) {
     n.pose.raw_t_host.push_back(t_host);
     n.pose.gyr.push_back(n.series.gyr.back());
-    if (n.series.q.size() > had_q) {
+    n.pose.acc.push_back(n.series.acc.back());
+    if (in_pose && n.series.q.size() > had_q) {
       n.pose.t_host.push_back(t_host);
       n.pose.q.push_back(n.series.q.back());
     }
@@ -104,6 +111,14 @@ bool LiveBody::request_pose(double now, double start_s, std::string& error) {
   return true;
 }
 
+double LiveBody::calibration_due_s() const {
+  double due = pose_end_s();
+  if (!functional_done_ && o_.functional)
+    for (const JointConfig& j : cfg_.joints)
+      if (j.functional()) due = std::max(due, j.flexion_end_s);
+  return due;
+}
+
 bool LiveBody::calibrate(std::string& error) {
   pose_pending_ = false;
   std::vector<NodeReport> reps = reports_;
@@ -113,7 +128,32 @@ bool LiveBody::calibrate(std::string& error) {
   for (const auto& n : nodes_) pose.push_back(std::move(n->pose));
   for (const auto& n : nodes_) n->pose = NodeSeries{};
   PoseCalibration cal;
-  if (!calibrate_pose(window, pose, o_, reps, cal, error)) {
+  bool ok = calibrate_pose(window, pose, o_, reps, cal, error);
+  // The functional step: its axes found once (the flexion windows are the config's), then
+  // applied to this pose and every later one. Refused, it refuses this attempt; later poses
+  // keep their own mountings for its joints (reported not applied, with the reason).
+  if (ok && !functional_done_) {
+    functional_done_ = true;
+    if (!estimate_functional_axes(window, pose, o_, reps, cal, error)) {
+      ok = false;
+      functional_ = cal.functional;
+      for (const JointConfig& j : cfg_.joints)
+        if (j.functional() && std::none_of(functional_.begin(), functional_.end(),
+                                           [&](const FunctionalReport& f) { return f.joint == j.name; })) {
+          FunctionalReport f;
+          f.joint = j.name;
+          f.reason = "refused: " + error;
+          functional_.push_back(f);
+        }
+    } else {
+      functional_ = cal.functional;
+    }
+  }
+  if (ok) {
+    cal.functional = functional_;
+    ok = apply_functional_axes(window, pose, reps, cal, error);
+  }
+  if (!ok) {
     refused_ = true;
     ++refusals_;
     return false;
@@ -165,6 +205,7 @@ void LiveBody::emit_until(double t_end, std::vector<LiveRow>& out) {
     d.q.erase(d.q.begin(), d.q.begin() + static_cast<long>(keep));
     d.raw_t_host.clear();
     d.gyr.clear();
+    d.acc.clear();
   }
 }
 
@@ -179,7 +220,7 @@ bool LiveBody::poll(double now, std::vector<LiveRow>& out, std::string& error) {
   if (!std::isfinite(t_any)) return true;
   const double ready = std::min(t_all, t_any);
   bool ok = true;
-  if (pose_pending_ && ready >= pose_end_s()) ok = calibrate(error);
+  if (pose_pending_ && ready >= calibration_due_s()) ok = calibrate(error);
   if (calibrated_) {
     emit_until(ready, out);
   } else if (!pose_pending_) {

@@ -121,6 +121,7 @@ void NodeFilter::feed(double node_s, double t_host, const marg_host::RecordingRo
   (void)st;  // every status is counted by the core; what matters here is whether it has an orientation
   d.raw_t_host.push_back(t_host);
   d.gyr.push_back(row.gyr);
+  d.acc.push_back(row.acc);
   if (m.run->initialised()) {
     d.t_host.push_back(t_host);
     d.q.push_back(m.run->orientation().cast<double>());
@@ -202,6 +203,7 @@ bool prepare_capture(const BodyConfig& cfg, const std::vector<std::string>& file
     NodeSeries& d = data[s];
     d.raw_t_host.reserve(rec.rows.size());
     d.gyr.reserve(rec.rows.size());
+    d.acc.reserve(rec.rows.size());
     d.t_host.reserve(rec.rows.size());
     d.q.reserve(rec.rows.size());
     for (const marg_host::RecordingRow& row : rec.rows) filter.feed(row.t_s, rep.fit.host_at(row.t_s), row, d, rep);
@@ -276,6 +278,177 @@ bool calibrate_pose(const BodyConfig& cfg, const std::vector<NodeSeries>& data, 
     nodes[s].mount_deg = quat_angle_deg(out.mount[s], marg::quat_identity<double>());
   }
   return true;
+}
+
+namespace {
+
+/// Linear interpolation of a series (t increasing) at time t; false where t is outside it or
+/// its neighbours are further apart than max_gap_s.
+bool interpolate(const std::vector<double>& ts, const std::vector<Vec3d>& v, double t, double max_gap_s, Vec3d& out) {
+  const auto it = std::lower_bound(ts.begin(), ts.end(), t);
+  if (it == ts.end()) return false;
+  const std::size_t i = static_cast<std::size_t>(it - ts.begin());
+  if (ts[i] == t) {
+    out = v[i];
+    return true;
+  }
+  if (i == 0 || ts[i] - ts[i - 1] > max_gap_s) return false;
+  const double a = (t - ts[i - 1]) / (ts[i] - ts[i - 1]);
+  out = (1.0 - a) * v[i - 1] + a * v[i];
+  return true;
+}
+
+/// The segment frame (columns X, Y, Z in sensor coordinates) from its up and its hinge axis.
+marg::QuatT<double> hinge_mount(const Vec3d& up, const Vec3d& axis) {
+  const Vec3d y = up.normalized();
+  const Vec3d z = (axis - axis.dot(y) * y).normalized();
+  Mat3d m;
+  m.col(0) = y.cross(z);
+  m.col(1) = y;
+  m.col(2) = z;
+  return marg::quat_from_matrix(m);
+}
+
+}  // namespace
+
+namespace {
+
+/// Both axes to the subject's right, as the pose's Z: then they are one physical axis with one
+/// sign, and the flexion rate is ω₂·j₂ − ω₁·j₁.
+void sign_axes(const JointConfig& j, const PoseCalibration& cal, FunctionalReport& rep) {
+  const Vec3d zp = marg::rotation_matrix(cal.mount[j.parent]).col(2);
+  const Vec3d zc = marg::rotation_matrix(cal.mount[j.child]).col(2);
+  if (rep.axis_parent.dot(zp) < 0.0) rep.axis_parent = -rep.axis_parent;
+  if (rep.axis_child.dot(zc) < 0.0) rep.axis_child = -rep.axis_child;
+}
+
+bool segments_calibrated(const JointConfig& j, const std::vector<NodeReport>& nodes, const PoseCalibration& cal) {
+  return nodes[j.parent].present && nodes[j.child].present && cal.mount[j.parent].allFinite() &&
+         cal.mount[j.child].allFinite();
+}
+
+}  // namespace
+
+bool estimate_functional_axes(const BodyConfig& cfg, const std::vector<NodeSeries>& data, const PipelineOptions& o,
+                              const std::vector<NodeReport>& nodes, PoseCalibration& cal, std::string& error) {
+  cal.functional.clear();
+  if (!o.functional) return true;
+  for (const JointConfig& j : cfg.joints) {
+    if (!j.functional()) continue;
+    FunctionalReport rep;
+    rep.joint = j.name;
+    if (!segments_calibrated(j, nodes, cal)) {
+      rep.reason = "a segment has no data";
+      cal.functional.push_back(rep);
+      continue;
+    }
+    char buf[320];
+    const std::string who = "calibration: functional, joint " + j.name + ": ";
+    const NodeSeries& dp = data[j.parent];
+    const NodeSeries& dc = data[j.child];
+    // Paired gyro samples: the parent's, with the child's interpolated to the same instants.
+    std::vector<Vec3d> g1, g2;
+    std::vector<double> t1;
+    for (std::size_t i = 0; i < dp.raw_t_host.size(); ++i) {
+      const double t = dp.raw_t_host[i];
+      if (t < j.flexion_start_s || t > j.flexion_end_s) continue;
+      Vec3d w2;
+      if (!interpolate(dc.raw_t_host, dc.gyr, t, o.max_gap_s, w2)) continue;
+      g1.push_back(dp.gyr[i]);
+      g2.push_back(w2);
+      t1.push_back(t);
+    }
+    HingeAxisResult ax;
+    std::string why;
+    const bool ok = estimate_hinge_axis(g1, g2, o.functional_opts.axis, ax, why);
+    rep.samples = g1.size();
+    if (!ok) {
+      std::snprintf(buf, sizeof buf, " in the flexion window %.2f … %.2f s", j.flexion_start_s, j.flexion_end_s);
+      return fail(error, who + why + buf);
+    }
+    rep.axis_parent = ax.j1;
+    rep.axis_child = ax.j2;
+    sign_axes(j, cal, rep);
+    rep.residual_dps = ax.residual_dps;
+    rep.conditioning = ax.conditioning;
+    double flex = 0.0, lo = 0.0, hi = 0.0;
+    for (std::size_t i = 1; i < g1.size(); ++i) {
+      const double dt = t1[i] - t1[i - 1];
+      if (dt > o.max_gap_s) continue;
+      const double r0 = g2[i - 1].dot(rep.axis_child) - g1[i - 1].dot(rep.axis_parent);
+      const double r1 = g2[i].dot(rep.axis_child) - g1[i].dot(rep.axis_parent);
+      flex += 0.5 * (r0 + r1) * dt;
+      lo = std::min(lo, flex);
+      hi = std::max(hi, flex);
+    }
+    rep.flexion_range_deg = (hi - lo) / kDeg;
+    if (rep.flexion_range_deg < o.functional_opts.min_flexion_deg) {
+      std::snprintf(buf, sizeof buf, "too little flexion in the window %.2f … %.2f s: %.1f° seen, need %.1f°",
+                    j.flexion_start_s, j.flexion_end_s, rep.flexion_range_deg, o.functional_opts.min_flexion_deg);
+      return fail(error, who + buf);
+    }
+    if (rep.conditioning < o.functional_opts.min_conditioning) {
+      std::snprintf(buf, sizeof buf,
+                    "the axis is not determined in the window %.2f … %.2f s (conditioning %.2g, need %.2g): move the %s too while flexing",
+                    j.flexion_start_s, j.flexion_end_s, rep.conditioning, o.functional_opts.min_conditioning,
+                    cfg.segments[j.parent].name.c_str());
+      return fail(error, who + buf);
+    }
+    rep.applied = true;
+    cal.functional.push_back(rep);
+  }
+  return true;
+}
+
+bool apply_functional_axes(const BodyConfig& cfg, const std::vector<NodeSeries>& data, std::vector<NodeReport>& nodes,
+                           PoseCalibration& cal, std::string& error) {
+  const double p0 = cfg.calibration_start_s, p1 = cfg.calibration_start_s + cfg.still_s;
+  for (FunctionalReport& rep : cal.functional) {
+    if (!rep.applied) continue;
+    const JointConfig* jp = nullptr;
+    for (const JointConfig& j : cfg.joints)
+      if (j.name == rep.joint) jp = &j;
+    if (jp == nullptr) return fail(error, "calibration: functional: no joint " + rep.joint + " in the config");
+    const JointConfig& j = *jp;
+    const std::string who = "calibration: functional, joint " + j.name + ": ";
+    if (!segments_calibrated(j, nodes, cal)) {
+      rep.applied = false;
+      rep.reason = "a segment has no data in this pose";
+      continue;
+    }
+    sign_axes(j, cal, rep);
+    // Each segment's up from its accelerometer in the pose window (still: gravity alone).
+    const std::size_t segs[2] = {j.parent, j.child};
+    const Vec3d axes[2] = {rep.axis_parent, rep.axis_child};
+    double* change[2] = {&rep.parent_change_deg, &rep.child_change_deg};
+    for (int k = 0; k < 2; ++k) {
+      const NodeSeries& d = data[segs[k]];
+      Vec3d sum = Vec3d::Zero();
+      for (std::size_t i = 0; i < d.raw_t_host.size() && i < d.acc.size(); ++i)
+        if (d.raw_t_host[i] >= p0 && d.raw_t_host[i] <= p1) sum += d.acc[i];
+      if (!(sum.norm() > 0.0))
+        return fail(error, who + "no accelerometer samples of " + cfg.segments[segs[k]].name + " in the pose window");
+      const Vec3d up = sum.normalized();
+      if (std::fabs(up.dot(axes[k])) > std::cos(30.0 * kDeg))
+        return fail(error, who + "the axis found is within 30° of " + cfg.segments[segs[k]].name +
+                               "'s vertical in the pose: not a flexion axis");
+      const marg::QuatT<double> m = hinge_mount(up, axes[k]);
+      *change[k] = quat_angle_deg(m, cal.mount[segs[k]]);
+      cal.mount[segs[k]] = m;
+      nodes[segs[k]].mount_deg = quat_angle_deg(m, marg::quat_identity<double>());
+    }
+  }
+  return true;
+}
+
+bool calibrate_functional(const BodyConfig& cfg, const std::vector<NodeSeries>& data, const PipelineOptions& o,
+                          std::vector<NodeReport>& nodes, PoseCalibration& cal, std::string& error) {
+  return estimate_functional_axes(cfg, data, o, nodes, cal, error) && apply_functional_axes(cfg, data, nodes, cal, error);
+}
+
+bool calibrate_segments(const BodyConfig& cfg, const std::vector<NodeSeries>& data, const PipelineOptions& o,
+                        std::vector<NodeReport>& nodes, PoseCalibration& out, std::string& error) {
+  return calibrate_pose(cfg, data, o, nodes, out, error) && calibrate_functional(cfg, data, o, nodes, out, error);
 }
 
 void joint_row(const BodyConfig& cfg, const PoseCalibration& cal, const std::vector<marg::QuatT<double>>& seg_q,
@@ -358,8 +531,9 @@ bool finish_pipeline(const BodyConfig& cfg, const PreparedCapture& prep, const P
     seg_q[s] = resample_slerp(data[s].t_host, data[s].q, out.grid_s, o.max_gap_s, &out.nodes[s].gaps);
 
   PoseCalibration cal;
-  if (!calibrate_pose(cfg, data, o, out.nodes, cal, error)) return false;
+  if (!calibrate_segments(cfg, data, o, out.nodes, cal, error)) return false;
   out.heading_deg = cal.heading_deg;
+  out.functional = cal.functional;
 
   out.sensor_q.assign(out.grid_s.size(), std::vector<marg::QuatT<double>>(cfg.segments.size()));
   for (std::size_t g = 0; g < out.grid_s.size(); ++g)

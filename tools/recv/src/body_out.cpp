@@ -90,6 +90,17 @@ void BodyOutput::report_calibration(bool ok, const std::string& error) {
       std::fprintf(stderr, "marg-recv: body: node %d %s: pose gyro dev %.2f dps, spread %.2f deg, mount %.1f deg\n",
                    n.node, n.segment.c_str(), n.still_gyro_dps, n.still_deg, n.mount_deg);
   }
+  for (const marg_body::FunctionalReport& f : body_.functional()) {
+    if (!f.applied)
+      std::fprintf(stderr, "marg-recv: body: functional %s not applied: %s (the pose's mounting kept)\n", f.joint.c_str(),
+                   f.reason.c_str());
+    else
+      std::fprintf(stderr,
+                   "marg-recv: body: functional %s: residual %.2f dps, conditioning %.3g, flexion range %.1f deg, "
+                   "mountings moved %.1f / %.1f deg\n",
+                   f.joint.c_str(), f.residual_dps, f.conditioning, f.flexion_range_deg, f.parent_change_deg,
+                   f.child_change_deg);
+  }
   std::fprintf(stderr, "marg-recv: body: calibrated, heading in the pose %.1f deg from north towards west\n",
                body_.heading_deg());
 }

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,11 @@ struct JointConfig {
   /// two degrees of freedom the type's pair (elbow: flexion + pronation; wrist, ankle: the
   /// first two; knee: flexion + rotation), ball all of them.
   std::vector<std::size_t> angles;
+  /// Functional calibration (pipeline.hpp): the window in which the subject flexes this
+  /// hinge-like joint (elbow or knee only), in the same seconds as the pose window; NaN: none.
+  double flexion_start_s = std::numeric_limits<double>::quiet_NaN();
+  double flexion_end_s = std::numeric_limits<double>::quiet_NaN();
+  [[nodiscard]] bool functional() const { return flexion_end_s > flexion_start_s; }
 };
 
 struct BodyConfig {
@@ -44,6 +50,8 @@ struct BodyConfig {
   double still_s = 2.0;              ///< calibration pose: how long it is held
   double calibration_start_s = 0.0;  ///< where the pose starts (s after the common start)
 
+  /// Where every calibration window (the pose and each joint's flexion window) has ended.
+  [[nodiscard]] double calibration_end_s() const;
   /// The index of the segment carrying node `id`, or -1.
   [[nodiscard]] int segment_of_node(int id) const;
   /// The output column names of every joint: <joint>_<angle>.

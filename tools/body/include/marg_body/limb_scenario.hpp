@@ -2,6 +2,9 @@
 // (right side) doing reaching and drinking-like movements, with the exact truth.
 //
 //   0 … 4 s     the reference pose, still (the calibration window is 1 … 3 s)
+//   with calib_flexions N > 0: 4 … 4+2.5N s the calibration flexions (the elbow 0–100° and
+//               back per 2.5 s, pronation held, the upper arm swinging a little), body.json's
+//               elbow "flexion_window"; then 0.5 s still, and everything below starts later
 //   4 … 4+D s   movement: elbow flexion 0–140°, pronation −10…120°, shoulder elevation up to
 //               70° in a changing plane with axial rotation, wrist flexion and deviation,
 //               a little thorax sway; every angle ramps in and out (minimum-jerk envelope)
@@ -32,6 +35,8 @@
 //   truth_joints.csv    the joint angles (degrees) at 100 Hz on the host clock, same columns
 //                       as marg-body's joints.csv;
 //   truth_clock.csv     node,offset_s,drift_ppm: the true clock of each node;
+//   truth_mount.csv     node,w,x,y,z: each sensor → segment rotation at rest (the mounting
+//                       misalignment, without the wobble);
 //   body.json           the body config a user would write.
 #pragma once
 
@@ -56,6 +61,12 @@ struct LimbScenarioOptions {
   /// (swaying ±5 cm): the field at the forearm then changes as it moves. 0: homogeneous field.
   double forearm_dipole_m = 0.0;
   double forearm_dipole_Am2 = 0.5;  ///< its moment
+  /// Elbow flexions for the functional calibration after the pose (see above); 0: none.
+  int calib_flexions = 0;
+  /// The pose held imperfectly: the upper arm turned by this about its long axis (the shoulder's
+  /// axial rotation) in the pose and the flexions, fading out as the movement starts. The pose
+  /// calibration takes it for zero; the functional step finds the elbow's axis regardless.
+  double pose_axial_deg = 0.0;
 };
 
 /// The four segment orientations (segment → NWU) at true time t, in the order thorax,
@@ -64,8 +75,10 @@ struct LimbPose {
   Quatd seg[4];
 };
 [[nodiscard]] LimbPose limb_truth_pose(double t, double motion_s);
+[[nodiscard]] LimbPose limb_truth_pose(double t, const LimbScenarioOptions& o);
 /// Total length of the scenario (s).
 [[nodiscard]] double limb_duration(double motion_s);
+[[nodiscard]] double limb_duration(const LimbScenarioOptions& o);
 
 /// Writes the files listed above into dir (which must exist); false with a message.
 [[nodiscard]] bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir,

@@ -1,7 +1,8 @@
 // Joint angles while the streams come in (marg-recv --body): the offline pipeline's steps
 // (pipeline.hpp) on samples as they arrive, each already on the receiver's clock (the live
 // clock map): per node the product AGOF (started again after a gap in node time longer than
-// max_gap_s), the static-pose calibration once the pose window has passed, then one row of
+// max_gap_s), the calibration (the static pose, and the first time the functional step of
+// every joint with a flexion window: pipeline.hpp) once its windows have passed, then one row of
 // joint angles per grid instant (multiples of 1/rate_hz), slerped as the offline grid is and
 // empty (NaN) in a gap or where a segment has no data. A row goes out when every node with
 // data has reached it, or wait_s after it when one has not (a stalled or silent node: its
@@ -68,6 +69,13 @@ class LiveBody {
   [[nodiscard]] bool pose_pending() const { return pose_pending_; }
   [[nodiscard]] double pose_start_s() const { return pose_start_s_; }  ///< the pending or last window
   [[nodiscard]] double pose_end_s() const { return pose_start_s_ + cfg_.still_s; }
+  /// When the pending calibration runs: the pose window's end, or for the first one with
+  /// flexion windows in the config (the functional step) the last of their ends if later.
+  [[nodiscard]] double calibration_due_s() const;
+  /// Per joint with a flexion window, the functional step's report once it has run (axes,
+  /// residual, flexion range seen, how far the mountings moved from the pose's; not applied
+  /// with the reason when refused). Its axes are applied to every later pose too.
+  [[nodiscard]] const std::vector<FunctionalReport>& functional() const { return cal_.functional.empty() ? functional_ : cal_.functional; }
   [[nodiscard]] std::size_t poses_accepted() const { return accepted_; }
   [[nodiscard]] std::size_t poses_refused() const { return refusals_; }
   [[nodiscard]] double heading_deg() const { return cal_.heading_deg; }
@@ -95,6 +103,8 @@ class LiveBody {
   bool pose_pending_ = true;   ///< a window waits for its decision (at first the config's)
   double pose_start_s_ = 0.0;  ///< receiver seconds
   std::size_t accepted_ = 0, refusals_ = 0;
+  bool functional_done_ = false;  ///< the functional step has run (accepted or refused)
+  std::vector<FunctionalReport> functional_;
   long next_k_ = 0;  ///< the next grid instant, k / rate_hz
   bool have_k_ = false;
   double emitted_until_ = -1e300;  ///< the last row that went out

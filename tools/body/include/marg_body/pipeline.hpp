@@ -15,6 +15,20 @@
 // correction on (PipelineOptions::heading_correction), each hinge or 2-DoF joint's child is
 // then turned about the vertical by the δ its joint constraint gives (heading.hpp); the
 // orientations written are the corrected ones. The live path (live.hpp) does not correct.
+//
+// Functional calibration (a joint's "flexion_window" in the config; elbow and knee): in that
+// window the subject flexes the joint a few times while the parent segment moves too. The
+// hinge axis comes out in both sensors' frames from their gyroscopes alone (hinge_axis.hpp,
+// Seel et al. 2014), each signed to point to the subject's right as the pose's Z does. The
+// segment frame of both segments is then built from gyro and accelerometer only: Y = the
+// accelerometer's mean in the pose window (the segment's up, its inclination), Z = the axis
+// made perpendicular to Y (it fixes the hinge frame, and with it the segment's heading), X =
+// Y × Z. It replaces the pose's mounting of those two segments. Reported per joint: the axes,
+// the fit's residual and conditioning, the flexion range seen (the gyros' relative rate about
+// the axis, integrated), and how far each mounting moved from the pose's. Refused with the
+// reason (error text "calibration: functional ..."): too few paired samples, too little
+// flexion (range under FunctionalOptions::min_flexion_deg, or the estimator's rate bound), a
+// residual too large for a hinge, or a parent that did not move enough to fix its axis.
 #pragma once
 
 #include <memory>
@@ -24,11 +38,35 @@
 #include "marg_body/align.hpp"
 #include "marg_body/config.hpp"
 #include "marg_body/heading.hpp"
+#include "marg_body/hinge_axis.hpp"
 #include "marg_host/recording.hpp"
 
 namespace marg_body {
 
 enum class ClockMode { Sync, Trust };
+
+struct FunctionalOptions {
+  HingeAxisOptions axis;         ///< the estimator's sample count, rate and residual limits
+  double min_flexion_deg = 30.0;  ///< flexion range the window must show
+  /// Smallest / largest eigenvalue of the fit's JᵀJ: below, the motion did not fix both axes
+  /// (a parent held still leaves its axis free).
+  double min_conditioning = 0.008;
+};
+
+/// One joint's functional calibration (pipeline.hpp's header says what it does).
+struct FunctionalReport {
+  std::string joint;
+  bool applied = false;
+  std::string reason;             ///< why not applied (a segment without data), when not
+  Vec3d axis_parent = Vec3d::Zero();  ///< hinge axis in the parent's sensor frame (unit)
+  Vec3d axis_child = Vec3d::Zero();   ///< in the child's
+  double residual_dps = 0.0;      ///< RMS of the hinge constraint at the solution
+  double conditioning = 0.0;
+  double flexion_range_deg = 0.0;  ///< largest minus smallest flexion in the window
+  std::size_t samples = 0;        ///< paired gyro samples in the window
+  double parent_change_deg = 0.0;  ///< angle between the functional and the pose's mounting
+  double child_change_deg = 0.0;
+};
 
 struct PipelineOptions {
   double rate_hz = 100.0;       ///< output grid
@@ -42,6 +80,9 @@ struct PipelineOptions {
   /// Off by default (docs/body.md measures it in the homogeneous field and near a magnet).
   bool heading_correction = false;
   HeadingOptions heading;
+  /// Functional calibration of every joint with a flexion window; false: the pose alone.
+  bool functional = true;
+  FunctionalOptions functional_opts;
 };
 
 struct NodeReport {
@@ -71,6 +112,7 @@ struct PipelineResult {
   double pose_t_s = 0.0;                     ///< middle of the pose window
   double heading_deg = 0.0;  ///< direction the subject faces, from north towards west
   std::vector<HeadingReport> heading;  ///< per joint, when the heading correction is on
+  std::vector<FunctionalReport> functional;  ///< per joint with a flexion window
   std::size_t samples_total = 0;
   double compute_s = 0.0;  ///< wall time of the AGOF runs, alignment, resampling, joints
   double read_s = 0.0;     ///< wall time reading the files
@@ -82,6 +124,7 @@ struct NodeSeries {
   std::vector<marg::QuatT<double>> q;       ///< sensor → NWU
   std::vector<double> raw_t_host;           ///< every row
   std::vector<Vec3d> gyr;                   ///< every row, rad/s
+  std::vector<Vec3d> acc;                   ///< every row, m/s²
 };
 
 /// The first half of the pipeline: files read, filters run, clocks fitted.
@@ -117,6 +160,7 @@ struct PoseCalibration {
   std::vector<marg::QuatT<double>> pose_q;  ///< [segment] the sensor in the pose (NaN: absent)
   std::vector<marg::QuatT<double>> mount;   ///< [segment] sensor → segment frame (NaN: absent)
   double heading_deg = 0.0;                 ///< direction the subject faces, from north towards west
+  std::vector<FunctionalReport> functional;  ///< per joint with a flexion window (config order)
 };
 /// Fills each report's still_gyro_dps, still_deg and mount_deg; refuses (false, with the
 /// segment and the numbers) a pose that was not still or not covered, a vertical heading axis,
@@ -124,6 +168,28 @@ struct PoseCalibration {
 [[nodiscard]] bool calibrate_pose(const BodyConfig& cfg, const std::vector<NodeSeries>& data,
                                   const PipelineOptions& o, std::vector<NodeReport>& nodes, PoseCalibration& out,
                                   std::string& error);
+/// The functional step over a pose calibration (pipeline.hpp's header), in two halves:
+/// estimate_functional_axes finds each joint's axes from its flexion window (cal.functional;
+/// refuses too few samples, too little flexion, not a hinge, an undetermined axis), and
+/// apply_functional_axes turns the accepted axes and the pose window's accelerometers into
+/// both segments' mountings (refuses an axis near the vertical; a joint whose segments have
+/// no pose calibration is marked not applied). Live, the axes are found once and applied to
+/// every later pose. Errors read "calibration: functional, joint J: ...".
+[[nodiscard]] bool estimate_functional_axes(const BodyConfig& cfg, const std::vector<NodeSeries>& data,
+                                            const PipelineOptions& o, const std::vector<NodeReport>& nodes,
+                                            PoseCalibration& cal, std::string& error);
+[[nodiscard]] bool apply_functional_axes(const BodyConfig& cfg, const std::vector<NodeSeries>& data,
+                                         std::vector<NodeReport>& nodes, PoseCalibration& cal, std::string& error);
+/// Both halves (unless o.functional is false): replaces the mounting of both segments of every
+/// joint with a flexion window and updates their reports' mount_deg.
+[[nodiscard]] bool calibrate_functional(const BodyConfig& cfg, const std::vector<NodeSeries>& data,
+                                        const PipelineOptions& o, std::vector<NodeReport>& nodes,
+                                        PoseCalibration& cal, std::string& error);
+/// Both calibration steps, as marg-body and marg-recv --body run them: the pose, then the
+/// functional step.
+[[nodiscard]] bool calibrate_segments(const BodyConfig& cfg, const std::vector<NodeSeries>& data,
+                                      const PipelineOptions& o, std::vector<NodeReport>& nodes,
+                                      PoseCalibration& out, std::string& error);
 /// One instant's joint angles (degrees, BodyConfig::joint_columns() order) from the sensors'
 /// orientations then (seg_q, config segment order): NaN where a segment has no value or no
 /// calibration.
