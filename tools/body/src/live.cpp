@@ -71,12 +71,14 @@ void LiveBody::add(int node, double node_s, double t_host, const marg_host::Reco
   const std::size_t had_q = n.series.q.size();
   n.filter.feed(node_s, t_host, row, n.series, rep);
   // The pose window's samples aside (the series is trimmed as rows go out), and until the
-  // functional step has run, those of the flexion windows.
+  // functional step has run, those of the flexion windows with max_gap_s more on either side
+  // (the child's gyro is interpolated at the parent's instants: the same neighbours as offline).
   const bool in_pose = pose_pending_ && t_host >= pose_start_s_ && t_host <= pose_end_s();
   bool in_flexion = false;
   if (!functional_done_)
     for (const JointConfig& j : cfg_.joints)
-      in_flexion = in_flexion || (j.functional() && t_host >= j.flexion_start_s && t_host <= j.flexion_end_s);
+      in_flexion = in_flexion || (j.functional() && t_host >= j.flexion_start_s - o_.max_gap_s &&
+                                  t_host <= j.flexion_end_s + o_.max_gap_s);
   if (in_pose || in_flexion) {
     n.pose.raw_t_host.push_back(t_host);
     n.pose.gyr.push_back(n.series.gyr.back());
