@@ -9,8 +9,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <sstream>
 
@@ -18,7 +20,9 @@
 #include "marg_body/limb_scenario.hpp"
 #include "marg_body/live.hpp"
 #include "marg_body/pipeline.hpp"
+#include "marg_body/plots.hpp"
 #include "marg_eval/joints.hpp"
+#include "marg_eval/plot.hpp"
 #include "marg_host/recording.hpp"
 
 using namespace marg_body;
@@ -864,4 +868,107 @@ TEST_F(BodyFunctional, RefusesTooLittleFlexionANonHingeAndAStillParent) {
   EXPECT_EQ(err.rfind("calibration: functional, joint elbow_r: the axis is not determined", 0), 0u) << err;
   EXPECT_NE(err.find("move the upper_arm_r too while flexing"), std::string::npos) << err;
   std::printf("still parent: %s\n", err.c_str());
+}
+
+// marg-scenario --name gait-knee: the leg's truth spans what the header says, and marg-body's
+// hip, knee (Grood & Suntay) and ankle angles follow it with the pose calibration alone.
+TEST(BodyGait, KneeHipAndAnkleAnglesAgainstTheTruth) {
+  LimbScenarioOptions o;
+  o.seed = 1;
+  o.motion_s = MARG_BODY_TEST_FC_MOTION_S;
+  o.rate_hz = MARG_BODY_TEST_RATE_HZ;
+  const std::string d = dir_of("gait");
+  std::string err;
+  ASSERT_TRUE(write_gait_knee(o, d, err)) << err;
+  BodyConfig cfg;
+  ASSERT_TRUE(load_body_config(d + "/body.json", cfg, err)) << err;
+  ASSERT_EQ(cfg.segments.size(), 4u);
+  EXPECT_EQ(cfg.segments[0].name, "pelvis");
+  const std::vector<std::string> want{"hip_r_flexion", "hip_r_adduction", "hip_r_rotation", "knee_r_flexion",
+                                      "knee_r_rotation", "ankle_r_dorsiflexion", "ankle_r_inversion"};
+  EXPECT_EQ(cfg.joint_columns(), want);
+  marg_eval::JointTable truth;
+  ASSERT_TRUE(marg_eval::read_joint_table(d + "/truth_joints.csv", truth, err)) << err;
+  ASSERT_EQ(truth.columns, want);
+  std::vector<double> lo(want.size(), 1e9), hi(want.size(), -1e9);
+  for (const auto& row : truth.v)
+    for (std::size_t c = 0; c < want.size(); ++c) {
+      lo[c] = std::min(lo[c], row[c]);
+      hi[c] = std::max(hi[c], row[c]);
+    }
+  EXPECT_NEAR(lo[3], 0.0, 0.01);  // knee straight in the pose
+  EXPECT_GT(hi[3], 60.0);         // the swing
+  EXPECT_GT(hi[0], 29.0);
+  EXPECT_LT(lo[0], -9.0);
+  EXPECT_GT(hi[5], 7.0);
+  EXPECT_LT(lo[5], -12.0);
+  PipelineResult r;
+  ASSERT_TRUE(run_pipeline(cfg, {d + "/node1.csv", d + "/node2.csv", d + "/node3.csv", d + "/node4.csv"},
+                           PipelineOptions{}, r, err))
+      << err;
+  marg_eval::JointTable est;
+  est.columns = r.columns;
+  est.t = r.grid_s;
+  est.v = r.angles_deg;
+  std::vector<marg_eval::JointScore> s;
+  std::vector<std::string> unmatched;
+  ASSERT_TRUE(marg_eval::score_joints(est, truth, 0.0, s, unmatched, err)) << err;
+  std::map<std::string, double> m;
+  for (const auto& x : s) {
+    m[x.column] = x.rmse_deg;
+    EXPECT_GE(static_cast<double>(x.rows), 0.95 * static_cast<double>(est.t.size())) << x.column;
+  }
+  std::printf("gait-knee RMSE: knee flexion %.3f, knee rotation %.3f, hip flexion %.3f, ankle dorsiflexion %.3f deg\n",
+              m["knee_r_flexion"], m["knee_r_rotation"], m["hip_r_flexion"], m["ankle_r_dorsiflexion"]);
+  EXPECT_LT(m["knee_r_flexion"], 2.0);  // bounds: about twice the measured (the note has them)
+  EXPECT_LT(m["knee_r_rotation"], 3.0);
+  EXPECT_LT(m["hip_r_flexion"], 1.5);
+  EXPECT_LT(m["ankle_r_dorsiflexion"], 1.5);
+  // Options that belong to the arm are refused.
+  o.calib_flexions = 3;
+  EXPECT_FALSE(write_gait_knee(o, d, err));
+  EXPECT_EQ(err, "gait-knee has no calibration flexions, pose error or forearm magnet");
+}
+
+// marg-body --plot: one PNG per joint from joints.csv, by gnuplot (skipped, saying what to
+// install, where gnuplot is missing); a gnuplot that is not there is refused by name.
+TEST(BodyPlots, OnePngPerJointFromJointsCsv) {
+  const std::string text = R"({"segments": [{"name": "upper_arm_r", "node": 2, "side": "right"},
+    {"name": "forearm_r", "node": 3, "side": "right"}, {"name": "hand_r", "node": 4, "side": "right"}],
+    "joints": [{"name": "elbow_r", "type": "elbow", "kind": "2dof", "parent": "upper_arm_r", "child": "forearm_r"},
+               {"name": "wrist_r", "type": "wrist", "kind": "hinge", "parent": "forearm_r", "child": "hand_r"}],
+    "heading": {"segment": "upper_arm_r", "axis": "+x"}})";
+  BodyConfig cfg;
+  std::string err;
+  ASSERT_TRUE(parse_body_config(text, "plot.json", cfg, err)) << err;
+  const std::string d = dir_of("plots");
+  const std::string csv = d + "/joints.csv";
+  {
+    std::ofstream f(csv);
+    f << "t";
+    for (const std::string& c : cfg.joint_columns()) f << "," << c;
+    f << "\n";
+    for (int k = 0; k < 300; ++k) {
+      const double t = 0.01 * k;
+      if (k >= 100 && k < 120) f << t << ",nan,nan,nan\n";  // a gap
+      else f << t << "," << 60.0 * (1.0 - std::cos(t * 3.0)) << "," << 20.0 * std::sin(t) << "," << 5.0 * t << "\n";
+    }
+  }
+  ::setenv("MARG_GNUPLOT", "/nonexistent/gnuplot", 1);
+  std::vector<std::string> pngs;
+  EXPECT_FALSE(plot_joints(cfg, csv, d, pngs, err));
+  ::unsetenv("MARG_GNUPLOT");
+  EXPECT_NE(err.find("MARG_GNUPLOT=/nonexistent/gnuplot is not an executable"), std::string::npos) << err;
+  std::string gp;
+  if (!marg_eval::find_gnuplot(gp, err)) GTEST_SKIP() << err;
+  ASSERT_TRUE(plot_joints(cfg, csv, d, pngs, err)) << err;
+  ASSERT_EQ(pngs.size(), 2u);
+  for (const std::string& p : pngs) {
+    std::ifstream f(p, std::ios::binary);
+    std::string png((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    EXPECT_GT(png.size(), 5000u) << p;
+    EXPECT_EQ(png.substr(1, 3), "PNG") << p;
+    EXPECT_FALSE(std::filesystem::exists(p.substr(0, p.size() - 4) + ".gp")) << "the script is removed after a good run";
+  }
+  EXPECT_EQ(pngs[0], d + "/elbow_r.png");
 }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "marg_body/pipeline.hpp"
+#include "marg_body/plots.hpp"
 
 namespace {
 
@@ -29,6 +30,8 @@ int usage(int rc) {
                "  --heading-window S  its window (default 4), --heading-min-sensitivity X (0.15)\n"
                "  --no-functional  ignore the config's flexion windows: the pose alone\n"
                "  --min-flexion DEG  flexion range a flexion window must show (default 30)\n"
+               "  --plot DIR    one PNG per joint (its angles over time) into DIR, by gnuplot\n"
+               "                (Debian: gnuplot-nox; MARG_GNUPLOT names another binary)\n"
                "writes DIR/joints.csv, DIR/orientations.sto, DIR/calibration.sto\n"
                "exit status: 0 done, 1 a data error, 2 a usage error, 3 the calibration refused\n");
   return rc;
@@ -45,7 +48,7 @@ bool number(const char* s, double& v) {
 
 int main(int argc, char** argv) {
   using namespace marg_body;
-  std::string config, out;
+  std::string config, out, plot_dir;
   std::vector<std::string> files;
   PipelineOptions o;
   for (int i = 1; i < argc; ++i) {
@@ -54,6 +57,7 @@ int main(int argc, char** argv) {
     if (a == "-h" || a == "--help") return usage(0);
     if (a == "--config" && has) config = argv[++i];
     else if (a == "--out" && has) out = argv[++i];
+    else if (a == "--plot" && has) plot_dir = argv[++i];
     else if (a == "--rate" && has) {
       if (!number(argv[++i], o.rate_hz) || !(o.rate_hz > 0.0)) return usage(2);
     } else if (a == "--max-gap" && has) {
@@ -103,6 +107,15 @@ int main(int argc, char** argv) {
   if (ec || !write_outputs(cfg, r, out, err)) {
     std::fprintf(stderr, "marg-body: %s\n", ec ? ("cannot create " + out).c_str() : err.c_str());
     return 1;
+  }
+  if (!plot_dir.empty()) {
+    std::vector<std::string> pngs;
+    std::filesystem::create_directories(plot_dir, ec);
+    if (ec || !plot_joints(cfg, out + "/joints.csv", plot_dir, pngs, err)) {
+      std::fprintf(stderr, "marg-body: %s\n", ec ? ("cannot create " + plot_dir).c_str() : err.c_str());
+      return 1;
+    }
+    for (const std::string& p : pngs) std::printf("plot: %s\n", p.c_str());
   }
   for (const NodeReport& n : r.nodes) {
     if (!n.present) {

@@ -35,7 +35,9 @@ int usage(int rc) {
                "               --calib-flexions N: N elbow flexions after the pose for the\n"
                "               functional calibration (body.json's elbow flexion_window),\n"
                "               --pose-axial-error DEG: the upper arm turned DEG about its long\n"
-               "               axis while the pose is held (and the flexions)\n");
+               "               axis while the pose is held (and the flexions)\n"
+               "  --name gait-knee --out DIR: the same for pelvis/thigh/shank/foot walking on a\n"
+               "               treadmill (hip, knee, ankle truth; --duration, --errors)\n");
   return rc;
 }
 
@@ -73,6 +75,8 @@ int main(int argc, char** argv) {
       for (const NamedScenario& n : named_scenarios()) std::printf("%-11s %s\n", n.name, n.summary);
       std::printf("%-11s %s\n", "upper-limb-reach",
                   "thorax/upper arm/forearm/hand reaching, 4 nodes with own clocks (--out DIR)");
+      std::printf("%-11s %s\n", "gait-knee",
+                  "pelvis/thigh/shank/foot walking on a treadmill, 4 nodes with own clocks (--out DIR)");
       return 0;
     }
     if (!std::strcmp(a, "--help-spec")) {
@@ -131,7 +135,13 @@ int main(int argc, char** argv) {
   if ((name.empty() == spec_file.empty()) || out.empty() || !have_seed) return usage(2);
 
   std::string err;
-  if (name == "upper-limb-reach") {
+  if (name == "upper-limb-reach" || name == "gait-knee") {
+    const bool gait = name == "gait-knee";
+    if (gait && (calib_flexions != 0 || pose_axial_error != 0.0 || forearm_dipole > 0.0 || base_heading_error != 0.0)) {
+      std::fprintf(stderr, "marg-scenario: gait-knee takes none of --calib-flexions, --pose-axial-error, "
+                           "--forearm-dipole, --base-heading-error\n");
+      return 2;
+    }
     marg_body::LimbScenarioOptions lo;
     lo.seed = seed;
     lo.base_heading_error_deg = base_heading_error;
@@ -144,17 +154,17 @@ int main(int argc, char** argv) {
     if (errors != nullptr) {
       if (!std::strcmp(errors, "off")) lo.sensor_errors = false;
       else if (std::strcmp(errors, "calibrated") != 0) {
-        std::fprintf(stderr, "marg-scenario: upper-limb-reach takes --errors off or calibrated\n");
+        std::fprintf(stderr, "marg-scenario: %s takes --errors off or calibrated\n", name.c_str());
         return 2;
       }
     }
     std::error_code ec;
     std::filesystem::create_directories(out, ec);
-    if (ec || !marg_body::write_upper_limb_reach(lo, out, err)) {
+    if (ec || !(gait ? marg_body::write_gait_knee(lo, out, err) : marg_body::write_upper_limb_reach(lo, out, err))) {
       std::fprintf(stderr, "marg-scenario: %s\n", ec ? ("cannot create " + out).c_str() : err.c_str());
       return 1;
     }
-    std::fprintf(stderr, "marg-scenario: upper-limb-reach seed %llu: %.1f s, 4 nodes -> %s/\n",
+    std::fprintf(stderr, "marg-scenario: %s seed %llu: %.1f s, 4 nodes -> %s/\n", name.c_str(),
                  static_cast<unsigned long long>(seed), marg_body::limb_duration(lo), out.c_str());
     return 0;
   }

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <memory>
 
 #include "marg_body/config.hpp"
@@ -90,7 +91,7 @@ Mat3d body_frame() {
 struct ChainState {
   Mat3d r[4];       // segment → earth
   Vec3d sensor_p[4];  // sensor positions, earth, m
-  double elbow_flex = 0.0;
+  double slide_rad = 0.0;  // drives the skin slide (the elbow's or knee's flexion)
   double activity = 0.0;  // the movement envelope, 0 still … 1
 };
 
@@ -124,8 +125,8 @@ ChainState chain(double t, const Timing& tm) {
   c.r[1] = c.r[0] * joint_rotation(JointType::Shoulder, Side::Right, shoulder);
   if (swing_deg != 0.0 || side_deg != 0.0)
     c.r[1] = c.r[1] * axis_rotation(2, swing_deg * kDeg) * axis_rotation(0, side_deg * kDeg);
-  c.elbow_flex = flex_deg * kDeg;
-  const Vec3d elbow(c.elbow_flex, 0.0, e * (55.0 - 65.0 * std::cos(w * 0.13 * tau)) * kDeg);
+  c.slide_rad = flex_deg * kDeg;
+  const Vec3d elbow(c.slide_rad, 0.0, e * (55.0 - 65.0 * std::cos(w * 0.13 * tau)) * kDeg);
   c.r[2] = c.r[1] * joint_rotation(JointType::Elbow, Side::Right, elbow);
   const Vec3d wrist(e * 25.0 * std::sin(w * 0.17 * tau) * kDeg, e * 10.0 * std::sin(w * 0.23 * tau) * kDeg, 0.0);
   c.r[3] = c.r[2] * joint_rotation(JointType::Wrist, Side::Right, wrist);
@@ -142,12 +143,84 @@ ChainState chain(double t, const Timing& tm) {
 }
 
 /// Nominal sensor axes in segment coordinates (columns: sensor x, y, z).
-Mat3d nominal_mount(int i) {
+Mat3d limb_nominal_mount(int i) {
   const Vec3d X = Vec3d::UnitX(), Y = Vec3d::UnitY(), Z = Vec3d::UnitZ();
   switch (i) {
     case 0: return from_columns(Y, Z, X);     // sternum: z forward, x up
     case 3: return from_columns(-Y, Z, -X);   // back of the hand: z dorsal, x distal
     default: return from_columns(-Y, X, Z);   // lateral upper arm / forearm: z lateral, x distal
+  }
+}
+
+// ---- gait-knee: pelvis → thigh → shank → foot (right leg), walking on a treadmill ----
+
+const char* kGaitJson = R"json({
+  "name": "gait-knee (right leg, treadmill)",
+  "segments": [
+    {"name": "pelvis", "node": 1, "opensim_body": "pelvis"},
+    {"name": "thigh_r", "node": 2, "side": "right", "opensim_body": "femur_r"},
+    {"name": "shank_r", "node": 3, "side": "right", "opensim_body": "tibia_r"},
+    {"name": "foot_r", "node": 4, "side": "right", "opensim_body": "calcn_r"}
+  ],
+  "joints": [
+    {"name": "hip_r", "type": "hip", "kind": "ball", "parent": "pelvis", "child": "thigh_r"},
+    {"name": "knee_r", "type": "knee", "kind": "2dof", "parent": "thigh_r", "child": "shank_r"},
+    {"name": "ankle_r", "type": "ankle", "kind": "2dof", "parent": "shank_r", "child": "foot_r"}
+  ],
+  "heading": {"segment": "pelvis", "axis": "+z"},
+  "calibration": {"start_s": 1.0, "still_s": 2.0}
+}
+)json";
+
+constexpr double kStride = 1.1;  // s per gait cycle
+
+/// A bump of height 1 at gait phase mu (0…1, periodic), width sigma.
+double phase_bump(double phase, double mu, double sigma) {
+  const double d = phase - mu - std::round(phase - mu);
+  return std::exp(-0.5 * d * d / (sigma * sigma));
+}
+
+ChainState gait_chain(double t, const Timing& tm) {
+  const double e = envelope(t, tm);
+  const double ph = (t - tm.move_start()) / kStride;
+  const double w = 2.0 * kPi;
+  ChainState c;
+  c.activity = e;
+  // Pelvis: tilt (about Z) at twice the stride rate, obliquity and rotation at the stride rate.
+  c.r[0] = body_frame() * compose({2, 0, 1}, Vec3d(2.0 * std::sin(2.0 * w * ph), 4.0 * std::sin(w * ph),
+                                                   5.0 * std::cos(w * ph)) * (e * kDeg));
+  // Hip flexion +30…−10°, a little adduction and rotation.
+  const Vec3d hip(10.0 + 20.0 * std::cos(w * ph), 5.0 * std::sin(w * ph + 0.3), 5.0 * std::sin(w * ph + 1.0));
+  c.r[1] = c.r[0] * joint_rotation(JointType::Hip, Side::Right, hip * (e * kDeg));
+  // Knee: the loading response (~15°) and the swing (~65°); rotation ±5°; no varus (2 DoF).
+  const double knee_flex = e * (3.0 + 12.0 * phase_bump(ph, 0.15, 0.07) + 60.0 * phase_bump(ph, 0.72, 0.1));
+  c.slide_rad = knee_flex * kDeg;
+  c.r[2] = c.r[1] * joint_rotation(JointType::Knee, Side::Right,
+                                   Vec3d(knee_flex, 0.0, e * 5.0 * std::sin(w * ph + 0.5)) * kDeg);
+  // Ankle: dorsiflexion in stance (8°), plantarflexion at push-off (~13°); inversion ±4°.
+  const Vec3d ankle(8.0 * phase_bump(ph, 0.45, 0.12) - 16.0 * phase_bump(ph, 0.63, 0.05), 4.0 * std::sin(w * ph),
+                    0.0);
+  c.r[3] = c.r[2] * joint_rotation(JointType::Ankle, Side::Right, ankle * (e * kDeg));
+
+  // On a treadmill: the pelvis bobs 2 cm twice per stride and stays in place.
+  const Vec3d pelvis(0.0, 0.0, 0.95 + e * 0.01 * std::cos(2.0 * w * ph));
+  const Vec3d hip_p = pelvis + c.r[0] * Vec3d(0.0, -0.08, 0.09);
+  const Vec3d knee_p = hip_p + c.r[1] * Vec3d(0.0, -0.42, 0.0);
+  const Vec3d ankle_p = knee_p + c.r[2] * Vec3d(0.0, -0.40, 0.0);
+  c.sensor_p[0] = pelvis + c.r[0] * Vec3d(0.13, 0.0, 0.0);
+  c.sensor_p[1] = hip_p + c.r[1] * Vec3d(0.0, -0.20, 0.08);
+  c.sensor_p[2] = knee_p + c.r[2] * Vec3d(0.0, -0.15, 0.05);
+  c.sensor_p[3] = ankle_p + c.r[3] * Vec3d(0.07, -0.03, 0.0);
+  return c;
+}
+
+/// Nominal sensor axes in segment coordinates (columns: sensor x, y, z).
+Mat3d gait_nominal_mount(int i) {
+  const Vec3d X = Vec3d::UnitX(), Y = Vec3d::UnitY(), Z = Vec3d::UnitZ();
+  switch (i) {
+    case 0: return from_columns(Y, Z, X);    // front of the pelvis (belt): z forward, x up
+    case 3: return from_columns(X, -Z, Y);   // top of the foot: z up, x forward
+    default: return from_columns(-Y, X, Z);  // lateral thigh / shank: z lateral, x distal
   }
 }
 
@@ -163,7 +236,7 @@ struct Mount {
       // Soft tissue moves with the movement: a fifth of the wobble when still.
       const double activity = 0.2 + 0.8 * c.activity;
       for (int k = 0; k < 3; ++k) rv[k] = activity * wobble_amp[k] * std::sin(2.0 * kPi * wobble_hz[k] * t + wobble_phase[k]);
-      if (skin_slide) rv += 0.01 * c.elbow_flex * (fixed.transpose() * Vec3d::UnitY());
+      if (skin_slide) rv += 0.01 * c.slide_rad * (fixed.transpose() * Vec3d::UnitY());
     }
     const Quatd w = marg_scenario::quat_exp_rotvec(rv);
     return c.r[i] * fixed * marg::rotation_matrix(w);
@@ -196,41 +269,21 @@ LimbPose limb_truth_pose(double t, const LimbScenarioOptions& o) {
   return p;
 }
 
-bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir, std::string& error) {
-  if (!(o.motion_s > 0.0) || !(o.rate_hz > 0.0) || !(o.mag_rate_hz > 0.0))
-    return fail(error, "motion duration and rates must be > 0");
-  if (o.calib_flexions < 0 || o.calib_flexions > 20) return fail(error, "calibration flexions must be 0 … 20");
-  const Timing tm = timing_of(o);
-  // With calibration flexions the elbow gets their window (the functional step, pipeline.hpp).
-  std::string body_json = kBodyJson;
-  if (tm.flexions > 0) {
-    const std::string child = "\"child\": \"forearm_r\"}";
-    char win[160];
-    std::snprintf(win, sizeof win, "\"child\": \"forearm_r\",\n     \"flexion_window\": {\"start_s\": %.1f, \"end_s\": %.1f}}",
-                  kHold, kHold + tm.flex_s());
-    body_json.replace(body_json.find(child), child.size(), win);
-  }
-  BodyConfig cfg;
-  if (!parse_body_config(body_json, "body.json", cfg, error)) return false;
-  {
-    std::ofstream f(dir + "/body.json");
-    if (!(f << body_json)) return fail(error, "cannot write " + dir + "/body.json");
-  }
-  const double duration = tm.duration();
-  // The earth's field alone (homogeneous), or with a magnet near the forearm (the options'
-  // forearm_dipole_m): it comes in as the movement starts, from the forearm sensor's position
-  // then towards the subject's right, and stays, swaying; every sensor sees it where it is.
-  marg_scenario::MagneticEnvironment env;
-  if (o.forearm_dipole_m > 0.0) {
-    marg_scenario::DipoleEpisode d;
-    d.t_on_s = tm.move_start();
-    d.t_off_s = duration + 1.0;
-    d.dist_m = o.forearm_dipole_m;
-    d.moment_Am2 = o.forearm_dipole_Am2;
-    d.dir = Vec3d(body_frame() * Vec3d::UnitZ());
-    d.ref = chain(tm.move_start(), tm).sensor_p[2];
-    env.magnets.push_back(d);
-  }
+namespace {
+
+/// What differs between the chain scenarios; write_chain does the rest (mounting, clocks,
+/// sensor errors, files).
+struct ChainModel {
+  std::function<ChainState(double)> chain;
+  Mat3d (*nominal_mount)(int) = nullptr;
+  int slide_segment = -1;
+  double duration_s = 0.0;
+};
+
+bool write_chain(const ChainModel& model, const BodyConfig& cfg, const marg_scenario::MagneticEnvironment& env,
+                 const LimbScenarioOptions& o, const std::string& dir, std::string& error) {
+  const double duration = model.duration_s;
+  const auto chain_at = model.chain;
   const Vec3d up(0.0, 0.0, 1.0);
   const double g = 9.80665;
 
@@ -264,9 +317,9 @@ bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir
       // subject faces within ±2° plus the option's deliberate error (see the header).
       const Vec3d tilt_axis(axis[0], 0.0, axis[2]);  // segment X–Z plane: leaves z's heading alone
       m.fixed = axis_rotation(1, (rng.uniform(-2.0, 2.0) + o.base_heading_error_deg) * kDeg) *
-                marg::rotation_matrix(marg::quat_from_axis_angle<double>(tilt_axis, tilt)) * nominal_mount(i);
+                marg::rotation_matrix(marg::quat_from_axis_angle<double>(tilt_axis, tilt)) * model.nominal_mount(i);
     } else {
-      m.fixed = nominal_mount(i) * marg::rotation_matrix(marg::quat_from_axis_angle<double>(axis, tilt));
+      m.fixed = model.nominal_mount(i) * marg::rotation_matrix(marg::quat_from_axis_angle<double>(axis, tilt));
     }
     for (int k = 0; k < 3; ++k) {
       m.wobble_amp[k] = 0.5 * kDeg;
@@ -278,7 +331,7 @@ bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir
       std::snprintf(line, sizeof line, "%d,%.9f,%.9f,%.9f,%.9f\n", id, q[0], q[1], q[2], q[3]);
       mount_file << line;
     }
-    m.skin_slide = i == 2;
+    m.skin_slide = i == model.slide_segment;
     m.noise = o.mount_noise;
 
     const marg_scenario::SensorSuite suite = marg_scenario::make_sensor_suite(
@@ -299,7 +352,7 @@ bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir
     const std::int64_t dt_us = std::llround(1e6 / o.rate_hz);
     const std::int64_t mag_dt_us = std::llround(1e6 / o.mag_rate_hz);
     const auto true_time = [&](std::int64_t node_us) { return (static_cast<double>(node_us) * 1e-6 - offset) / rate; };
-    const auto sensor_at = [&](double t) { return m.sensor_rotation(chain(t, tm), i, t); };
+    const auto sensor_at = [&](double t) { return m.sensor_rotation(chain_at(t), i, t); };
     const std::int64_t first_us = static_cast<std::int64_t>(std::ceil((offset + rate * start) * 1e6));
     std::int64_t next_mag_us = (first_us / mag_dt_us) * mag_dt_us;
     Vec3d mag_held = Vec3d::Zero();
@@ -309,19 +362,19 @@ bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir
       const std::int64_t node_us = first_us + k * dt_us;
       const double t = true_time(node_us);
       if (t > duration) break;
-      const ChainState c = chain(t, tm);
+      const ChainState c = chain_at(t);
       const Mat3d r = m.sensor_rotation(c, i, t);
       const Quatd q = marg::quat_from_matrix(r);
       const Vec3d gyr_true = marg_scenario::quat_log_rotvec(marg::quat_from_matrix(Mat3d(prev_r.transpose() * r))) / (t - prev_t);
       // Linear acceleration of the sensor: central difference of the closed-form position.
       const double h = 1e-3;
-      const Vec3d a_lin = (chain(t + h, tm).sensor_p[i] - 2.0 * c.sensor_p[i] + chain(t - h, tm).sensor_p[i]) / (h * h);
+      const Vec3d a_lin = (chain_at(t + h).sensor_p[i] - 2.0 * c.sensor_p[i] + chain_at(t - h).sensor_p[i]) / (h * h);
       const Vec3d acc_true = r.transpose() * (g * up + a_lin);
       bool fresh = false;
       while (next_mag_us <= node_us) {
         const double t_mag = true_time(next_mag_us);
         const Mat3d rm = next_mag_us == node_us ? r : sensor_at(t_mag);
-        const Vec3d pm = next_mag_us == node_us ? c.sensor_p[i] : chain(t_mag, tm).sensor_p[i];
+        const Vec3d pm = next_mag_us == node_us ? c.sensor_p[i] : chain_at(t_mag).sensor_p[i];
         mag_held = mag.measure(Vec3d(rm.transpose() * env.field_uT(t_mag, pm)));
         fresh = true;
         next_mag_us += mag_dt_us;
@@ -362,7 +415,7 @@ bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir
   const long n = static_cast<long>(std::floor(duration * 100.0 + 1e-9));
   for (long k = 0; k <= n; ++k) {
     const double t = static_cast<double>(k) * 0.01;
-    const ChainState c = chain(t, tm);
+    const ChainState c = chain_at(t);
     std::fprintf(tj, "%.6f", t);
     for (const JointConfig& j : cfg.joints) {
       const std::vector<double> a = joint_angles(j.type, j.side, Mat3d(c.r[j.parent].transpose() * c.r[j.child]));
@@ -375,6 +428,71 @@ bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir
   clock_file.close();
   if (!mount_file || !clock_file) return fail(error, "write error on truth_mount.csv or truth_clock.csv");
   return true;
+}
+
+}  // namespace
+
+bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir, std::string& error) {
+  if (!(o.motion_s > 0.0) || !(o.rate_hz > 0.0) || !(o.mag_rate_hz > 0.0))
+    return fail(error, "motion duration and rates must be > 0");
+  if (o.calib_flexions < 0 || o.calib_flexions > 20) return fail(error, "calibration flexions must be 0 … 20");
+  const Timing tm = timing_of(o);
+  // With calibration flexions the elbow gets their window (the functional step, pipeline.hpp).
+  std::string body_json = kBodyJson;
+  if (tm.flexions > 0) {
+    const std::string child = "\"child\": \"forearm_r\"}";
+    char win[160];
+    std::snprintf(win, sizeof win, "\"child\": \"forearm_r\",\n     \"flexion_window\": {\"start_s\": %.1f, \"end_s\": %.1f}}",
+                  kHold, kHold + tm.flex_s());
+    body_json.replace(body_json.find(child), child.size(), win);
+  }
+  BodyConfig cfg;
+  if (!parse_body_config(body_json, "body.json", cfg, error)) return false;
+  {
+    std::ofstream f(dir + "/body.json");
+    if (!(f << body_json)) return fail(error, "cannot write " + dir + "/body.json");
+  }
+  const double duration = tm.duration();
+  // The earth's field alone (homogeneous), or with a magnet near the forearm (the options'
+  // forearm_dipole_m): it comes in as the movement starts, from the forearm sensor's position
+  // then towards the subject's right, and stays, swaying; every sensor sees it where it is.
+  marg_scenario::MagneticEnvironment env;
+  if (o.forearm_dipole_m > 0.0) {
+    marg_scenario::DipoleEpisode d;
+    d.t_on_s = tm.move_start();
+    d.t_off_s = duration + 1.0;
+    d.dist_m = o.forearm_dipole_m;
+    d.moment_Am2 = o.forearm_dipole_Am2;
+    d.dir = Vec3d(body_frame() * Vec3d::UnitZ());
+    d.ref = chain(tm.move_start(), tm).sensor_p[2];
+    env.magnets.push_back(d);
+  }
+  ChainModel m;
+  m.chain = [tm](double t) { return chain(t, tm); };
+  m.nominal_mount = limb_nominal_mount;
+  m.slide_segment = 2;  // the forearm: its skin turns about the long axis with the elbow
+  m.duration_s = duration;
+  return write_chain(m, cfg, env, o, dir, error);
+}
+
+bool write_gait_knee(const LimbScenarioOptions& o, const std::string& dir, std::string& error) {
+  if (!(o.motion_s > 0.0) || !(o.rate_hz > 0.0) || !(o.mag_rate_hz > 0.0))
+    return fail(error, "motion duration and rates must be > 0");
+  if (o.calib_flexions != 0 || o.pose_axial_deg != 0.0 || o.forearm_dipole_m > 0.0)
+    return fail(error, "gait-knee has no calibration flexions, pose error or forearm magnet");
+  Timing tm = timing_of(o);
+  BodyConfig cfg;
+  if (!parse_body_config(kGaitJson, "body.json", cfg, error)) return false;
+  {
+    std::ofstream f(dir + "/body.json");
+    if (!(f << kGaitJson)) return fail(error, "cannot write " + dir + "/body.json");
+  }
+  ChainModel m;
+  m.chain = [tm](double t) { return gait_chain(t, tm); };
+  m.nominal_mount = gait_nominal_mount;
+  m.slide_segment = 1;  // the thigh: its soft tissue turns about the femur with the knee
+  m.duration_s = tm.duration();
+  return write_chain(m, cfg, marg_scenario::MagneticEnvironment{}, o, dir, error);
 }
 
 }  // namespace marg_body

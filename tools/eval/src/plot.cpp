@@ -20,16 +20,6 @@ namespace {
 
 bool executable(const std::string& p) { return ::access(p.c_str(), X_OK) == 0; }
 
-// gnuplot string literal in single quotes: a quote is written twice.
-std::string gp_quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) {
-    if (c == '\'') out += "''";
-    else out += c;
-  }
-  return out + "'";
-}
-
 // An angle in ±180°: a jump across the wrap becomes a gap (NaN), not a vertical line.
 void write_angle(std::FILE* f, float v, float prev) {
   if (!std::isfinite(v) || (std::isfinite(prev) && std::fabs(v - prev) > 180.0f))
@@ -133,6 +123,15 @@ std::string slurp(const std::string& path) {
 
 }  // namespace
 
+std::string gp_quote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) {
+    if (c == '\'') out += "''";
+    else out += c;
+  }
+  return out + "'";
+}
+
 bool find_gnuplot(std::string& binary, std::string& error) {
   if (const char* env = std::getenv("MARG_GNUPLOT"); env != nullptr && *env != '\0') {
     if (executable(env)) {
@@ -161,19 +160,14 @@ bool find_gnuplot(std::string& binary, std::string& error) {
   return false;
 }
 
-bool plot_trace(const std::string& dir, const TrialTrace& trace, std::string& error) {
+bool run_gnuplot(const std::string& base, const std::string& script_text, const std::string& output,
+                 std::string& error) {
   std::string binary;
   if (!find_gnuplot(binary, error)) return false;
-  const std::string base = dir + "/" + trace.trial;
-  const std::string data = base + ".dat", gp = base + ".gp", png = base + ".png",
-                    log = base + ".gnuplot.log";
-  if (!write_data(data, trace)) {
-    error = data + ": cannot write the plot data";
-    return false;
-  }
+  const std::string gp = base + ".gp", log = base + ".gnuplot.log";
   {
     std::ofstream out(gp);
-    out << script(data, png, trace);
+    out << script_text;
     if (!out) {
       error = gp + ": cannot write the gnuplot script";
       return false;
@@ -181,13 +175,26 @@ bool plot_trace(const std::string& dir, const TrialTrace& trace, std::string& er
   }
   const int rc = run(binary, gp, log);
   if (rc != 0) {
-    error = png + ": gnuplot (" + binary + " " + gp + ") failed with status " + std::to_string(rc) +
+    error = output + ": gnuplot (" + binary + " " + gp + ") failed with status " + std::to_string(rc) +
             "; its output is in " + log + ":\n" + slurp(log);
     return false;
   }
-  std::remove(data.c_str());
   std::remove(gp.c_str());
   std::remove(log.c_str());
+  return true;
+}
+
+bool plot_trace(const std::string& dir, const TrialTrace& trace, std::string& error) {
+  std::string binary;
+  if (!find_gnuplot(binary, error)) return false;
+  const std::string base = dir + "/" + trace.trial;
+  const std::string data = base + ".dat", png = base + ".png";
+  if (!write_data(data, trace)) {
+    error = data + ": cannot write the plot data";
+    return false;
+  }
+  if (!run_gnuplot(base, script(data, png, trace), png, error)) return false;
+  std::remove(data.c_str());
   return true;
 }
 

@@ -84,4 +84,17 @@ struct LimbPose {
 [[nodiscard]] bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir,
                                           std::string& error);
 
+/// The `gait-knee` scenario: pelvis → thigh → shank → foot (right leg) walking on a treadmill
+/// (the pelvis stays in place, bobbing), with the same phases, mounting, sensor errors, clocks
+/// and files as above (calibration flexions, the pose error and the magnet are refused):
+/// 0 … 4 s the standing pose (calibration 1 … 3 s), then D s of gait at 1.1 s per stride,
+/// ramped in and out over 2 s: hip flexion +30…−10° with ±5° adduction and rotation (ball),
+/// knee flexion (Grood & Suntay) ~15° at loading and ~63° in swing with ±5° rotation and no
+/// varus (2dof), ankle dorsiflexion up to 8° and plantarflexion up to ~13° with ±4° inversion
+/// (2dof), pelvis tilt,
+/// obliquity and rotation of a few degrees. Sensors: front of the pelvis (z forward, the
+/// heading axis), lateral thigh and shank (z lateral), top of the foot (z up); the thigh's
+/// soft tissue turns by 1 % of the knee flexion about the femur.
+[[nodiscard]] bool write_gait_knee(const LimbScenarioOptions& o, const std::string& dir, std::string& error);
+
 }  // namespace marg_body
