@@ -22,7 +22,7 @@ target_compile_definitions(test_body PRIVATE MARG_TEST_DATA_DIR="${CMAKE_SOURCE_
                            MARG_BODY_TEST_FC_MOTION_S=${body_fc_motion_s}
                            MARG_BODY_SLOW_BUILD=${body_slow_build})
 set_target_properties(test_body PROPERTIES UNITY_BUILD ${MARG_UNITY_TESTS} UNITY_BUILD_BATCH_SIZE 0)  # tests/CMakeLists.txt
-gtest_discover_tests(test_body DISCOVERY_TIMEOUT 60 PROPERTIES LABELS body FIXTURES_REQUIRED "body_ulr;body_ulr_fc")
+gtest_discover_tests(test_body DISCOVERY_TIMEOUT 60 PROPERTIES LABELS body FIXTURES_REQUIRED body_ulr)
 # The clock maps alone (marg_body_clock): no scenario, no filter.
 add_executable(test_body_clock test_clock.cpp)
 target_link_libraries(test_body_clock PRIVATE marg_body_clock GTest::gtest_main marg_warnings)
@@ -38,13 +38,13 @@ set_tests_properties(body_scenario_fixture PROPERTIES LABELS body FIXTURES_SETUP
 add_test(NAME body_scenario_fixture_fc
   COMMAND marg-scenario --name upper-limb-reach --seed 2 --duration ${body_fc_motion_s} --rate ${body_rate_hz}
           --calib-flexions 3 --pose-axial-error 15 --out ${CMAKE_CURRENT_BINARY_DIR}/ulr_fc)
-set_tests_properties(body_scenario_fixture_fc PROPERTIES LABELS body FIXTURES_SETUP body_ulr_fc)
+set_tests_properties(body_scenario_fixture_fc PROPERTIES LABELS body FIXTURES_SETUP body_ulr)  # one fixture, two setup tests
 # A functional step refused through marg-body: exit 3 and the reason.
 add_test(NAME body_cli_functional_refused
   COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:marg-body>;--config;${CMAKE_CURRENT_BINARY_DIR}/ulr_fc/body.json;--out;${CMAKE_CURRENT_BINARY_DIR}/ulr_fc/refused;--min-flexion;150;${CMAKE_CURRENT_BINARY_DIR}/ulr_fc/node1.csv;${CMAKE_CURRENT_BINARY_DIR}/ulr_fc/node2.csv;${CMAKE_CURRENT_BINARY_DIR}/ulr_fc/node3.csv;${CMAKE_CURRENT_BINARY_DIR}/ulr_fc/node4.csv"
           -DRC=3 "-DREGEX=calibration: functional, joint elbow_r: too little flexion in the window 4.00 … 11.50 s: [0-9.]+° seen, need 150.0°"
           -P ${CMAKE_CURRENT_SOURCE_DIR}/expect.cmake)
-set_tests_properties(body_cli_functional_refused PROPERTIES LABELS body FIXTURES_REQUIRED body_ulr_fc)
+set_tests_properties(body_cli_functional_refused PROPERTIES LABELS body FIXTURES_REQUIRED body_ulr)
 
 add_test(NAME body_cli_scenario_body_eval
   COMMAND ${CMAKE_COMMAND} -DSCENARIO=$<TARGET_FILE:marg-scenario> -DBODY=$<TARGET_FILE:marg-body>

@@ -63,14 +63,18 @@ class BodyPipeline : public ::testing::Test {
   // The capture is written once per ctest run by the fixture test body_scenario_fixture
   // (marg-scenario with these settings); run alone, the binary writes it itself.
   static void SetUpTestSuite() {
-    dir = dir_of("ulr");
-    if (std::filesystem::exists(dir + "/body.json")) return;
     LimbScenarioOptions o;
     o.seed = 3;
     o.motion_s = MARG_BODY_TEST_MOTION_S;
     o.rate_hz = MARG_BODY_TEST_RATE_HZ;
+    dir = capture_once("ulr", o);
+  }
+  /// The capture in MARG_BODY_TEST_OUT/name, written with o unless its fixture test already did.
+  static std::string capture_once(const std::string& name, const LimbScenarioOptions& o) {
+    const std::string d = dir_of(name);
     std::string err;
-    ASSERT_TRUE(write_upper_limb_reach(o, dir, err)) << err;
+    if (!std::filesystem::exists(d + "/body.json")) EXPECT_TRUE(write_upper_limb_reach(o, d, err)) << err;
+    return d;
   }
   static std::vector<std::string> files(const std::string& d) {
     return {d + "/node1.csv", d + "/node2.csv", d + "/node3.csv", d + "/node4.csv"};
@@ -681,16 +685,13 @@ class BodyFunctional : public BodyPipeline {
   static std::string fdir;
   static void SetUpTestSuite() {
     BodyPipeline::SetUpTestSuite();
-    fdir = dir_of("ulr_fc");
-    if (std::filesystem::exists(fdir + "/body.json")) return;
     LimbScenarioOptions o;
     o.seed = 2;
     o.motion_s = MARG_BODY_TEST_FC_MOTION_S;
     o.rate_hz = MARG_BODY_TEST_RATE_HZ;
     o.calib_flexions = 3;
     o.pose_axial_deg = 15.0;
-    std::string err;
-    ASSERT_TRUE(write_upper_limb_reach(o, fdir, err)) << err;
+    fdir = capture_once("ulr_fc", o);
   }
   static BodyConfig fconfig() {
     BodyConfig c;
