@@ -272,10 +272,33 @@ TEST(AgofFieldReference, SteelDeskThenAway) {
     // Away from the desk the reference is the first field again.
     EXPECT_LT((f.mag_reference() - home).norm(), 0.02f) << consistent;
   }
+  // The wait before a rejected field is re-learned: on the BROAD and TYREX recordings every
+  // wait from 3 to 20 s scores the same (tools/tune-agof lists the longer waits first, so a tie
+  // goes to them), but here 3 s learns the steady desk as the reference and ends off.
+  for (float wait : {3.0f, 20.0f}) {
+    auto s = marg::AgofSettings::product_default();
+    s.max_reject_s = wait;
+    marg::Agof f(s);
+    marg::Vec3 home = marg::Vec3::Zero();
+    for (std::size_t k = 0; k < rec.samples.size(); ++k) {
+      (void)f.update(rec.samples[k]);
+      if (k == 1900) home = f.mag_reference();
+    }
+    const double final_deg = angle_deg(f.orientation(), rec.truth.back());
+    if (wait < 5.0f) {
+      EXPECT_EQ(f.counters().reject_timeouts, 1u);
+      EXPECT_GT((f.mag_reference() - home).norm(), 0.1f);
+      EXPECT_GT(final_deg, 2.0);
+    } else {
+      EXPECT_EQ(f.counters().reject_timeouts, 0u);
+      EXPECT_LT(final_deg, 2.0);
+    }
+  }
 }
 
-// The same desk with re-learning switched on (the tuned default never re-learns: its gate is
-// 12 uT and max_reject_s = 0, so the test above never reaches that path). With a 4 uT gate the
+// The same desk with re-learning reached through the consistency rule (with the default's 12 uT
+// gate and 20 s wait the test above never re-learns; with a 3 s wait it learns the desk, steady
+// and so self-consistent, and keeps it). With a 4 uT gate the
 // desk's field is rejected; being steady it is self-consistent, so after the 10 s timeout it is
 // learned as the reference. Away from the desk the Earth's field is rejected in turn and, once it
 // has been consistent for field_consistent_s, learned back: one timeout at the desk, one away.

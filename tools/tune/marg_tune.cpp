@@ -457,7 +457,7 @@ int run_cv(const std::vector<Grid>& grids, int sweeps, const std::string& defaul
   // -- report --
   std::printf("Procedure: coordinate descent from `%s`%s over %zu grids (below), at most %d sweeps "
               "(stops when a sweep changes nothing); each key takes its grid value with the lowest "
-              "training objective. %zu descents (%zu folds), %zu filter runs in all.\n\n",
+              "training objective (a tie within 1e-6 keeps the current value, then the earlier grid value). %zu descents (%zu folds), %zu filter runs in all.\n\n",
               g_filter.c_str(), g_base.empty() ? "" : (" with " + describe(g_base)).c_str(), grids.size(), sweeps,
               folds.size(), folds.size(), g_runs);
   std::printf("| grid key | values |\n|---|---|\n");
