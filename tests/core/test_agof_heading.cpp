@@ -52,6 +52,15 @@ void thin_mag(marg_test::SynthRecord& r, int every) {
 
 // The heading error after `t_s` of a sensor at rest whose first field sample is turned by
 // 30° about the vertical (it initialises 30° off; later samples give the true field).
+/// The heading error (deg) at the end of a run of the filter over the whole record.
+double final_heading_deg(const marg::AgofSettings& s, const marg_test::SynthRecord& r) {
+  marg::Agof f(s);
+  for (const auto& x : r.samples) (void)f.update(x);
+  double h = 0, tilt = 0;
+  heading_tilt_deg(f.orientation(), r.truth.back(), h, tilt);
+  return h;
+}
+
 double heading_after(const marg::AgofSettings& s, int mag_every, double t_s) {
   SynthConfig c;
   c.rate_hz = 200.0;
@@ -60,11 +69,7 @@ double heading_after(const marg::AgofSettings& s, int mag_every, double t_s) {
   thin_mag(r, mag_every);
   const marg::Quat turn = marg::quat_from_axis_angle<float>(marg::Vec3(0, 0, 1), 30.0f * marg::kPi<float> / 180.0f);
   r.samples[0].mag = marg::rotate_to_sensor<float>(turn, r.samples[0].mag);
-  marg::Agof f(s);
-  for (const auto& x : r.samples) (void)f.update(x);
-  double h = 0, tilt = 0;
-  heading_tilt_deg(f.orientation(), r.truth.back(), h, tilt);
-  return h;
+  return final_heading_deg(s, r);
 }
 
 TEST(AgofMagRateGain, HeadingRateDoesNotDependOnTheMagnetometerRate) {
@@ -180,11 +185,7 @@ double follows_turned_field(const marg::AgofSettings& s, double turn_s, double p
   const V3 turned = marg::rotate_to_earth<double>(marg::quat_from_axis_angle<double>(V3(0, 0, 1), 30.0 * kDeg), b);
   c.mag_dist = [=](double t) { return t >= turn_s ? V3(turned - b) : V3::Zero(); };
   const auto r = synthesise(c);
-  marg::Agof f(s);
-  for (const auto& x : r.samples) (void)f.update(x);
-  double h = 0, tilt = 0;
-  heading_tilt_deg(f.orientation(), r.truth.back(), h, tilt);
-  return h;
+  return final_heading_deg(s, r);
 }
 
 TEST(AgofRestedHeadingBeta, TheSmallerGainActsOnlyOnceTheBiasWasMeasuredAtRest) {
