@@ -273,8 +273,9 @@ TEST(AgofFieldReference, SteelDeskThenAway) {
     EXPECT_LT((f.mag_reference() - home).norm(), 0.02f) << consistent;
   }
   // The wait before a rejected field is re-learned: on the BROAD and TYREX recordings every
-  // wait from 3 to 20 s scores the same (tools/tune-agof lists the longer waits first, so a tie
-  // goes to them), but here 3 s learns the steady desk as the reference and ends off.
+  // wait up to 20 s scores the same at the product default (docs/agof-tuning.md, sensitivity),
+  // but here 3 s learns the steady desk as the reference and ends off (why tools/tune-agof
+  // fixes the wait at 20 s).
   for (float wait : {3.0f, 20.0f}) {
     auto s = marg::AgofSettings::product_default();
     s.max_reject_s = wait;

@@ -37,8 +37,8 @@ AgofSettings AgofSettings::product_default() {
   // docs/agof-tuning.md.
   AgofSettings s = shared_defaults();
   s.beta = 0.05f;
-  s.max_reject_s = 20.0f;
-  s.field_consistent_s = 3.0f;  // (fixed before the descent: tools/tune-agof says why)
+  s.max_reject_s = 20.0f;        // (these two are fixed before the descent:
+  s.field_consistent_s = 3.0f;  //  tools/tune-agof says why)
   s.rested_heading_beta = 0.005f;
   s.mag_offset = true;
   s.mag_catchup = 2.0f;
