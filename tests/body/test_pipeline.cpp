@@ -771,8 +771,7 @@ TEST_F(BodyFunctional, RecoversTheElbowAxisWithin2DegreesAndBeatsThePoseAlone) {
 
   // marg-recv --body runs the same step: LiveBody on the same samples gives the same rows
   // and the same report, and no row goes out before the flexion window has ended.
-  PipelineResult r;
-  ASSERT_TRUE(run_pipeline(cfg, files(fdir), PipelineOptions{}, r, err)) << err;
+  const PipelineResult& r = fr;  // what run_pipeline gives: prepare_capture + finish_pipeline
   LiveBody live;
   ASSERT_TRUE(live.init(cfg, PipelineOptions{}, 0.2, err)) << err;
   std::vector<LiveRow> rows;
@@ -809,6 +808,44 @@ TEST_F(BodyFunctional, RecoversTheElbowAxisWithin2DegreesAndBeatsThePoseAlone) {
     }
   EXPECT_EQ(nan_mismatch, 0u);
   EXPECT_LT(worst, 1e-9);
+
+  // A later pose ("calibrate now": the still end of the capture, the arm turned 15° again as
+  // the movement fades) keeps the axes found once and builds the mountings from them again.
+  LimbScenarioOptions lo;
+  lo.motion_s = MARG_BODY_TEST_FC_MOTION_S;
+  lo.calib_flexions = 3;
+  // The last 2 s are still: a 1.5 s pose there ends before the data do (it must, to be decided).
+  BodyConfig short_pose = cfg;
+  short_pose.still_s = 1.5;
+  const double t_again = limb_duration(lo) - 1.8;
+  LiveBody again;
+  ASSERT_TRUE(again.init(short_pose, PipelineOptions{}, 0.2, err)) << err;
+  std::vector<LiveRow> rows2;
+  bool requested = false;
+  next_poll = items.front().t_host;
+  for (const LiveItem& it : items) {
+    if (it.t_host >= next_poll) {
+      ASSERT_TRUE(again.poll(it.t_host, rows2, err)) << err;
+      if (again.calibrated() && !requested) {
+        ASSERT_TRUE(again.request_pose(it.t_host, t_again, err)) << err;
+        requested = true;
+      }
+      next_poll += 0.01;
+    }
+    again.add(it.node, it.row.t_s, it.t_host, it.row);
+  }
+  ASSERT_TRUE(again.finish(rows2, err)) << err;
+  EXPECT_TRUE(requested);
+  EXPECT_EQ(again.poses_accepted(), 2u);
+  ASSERT_EQ(again.functional().size(), 1u);
+  const FunctionalReport& f2 = again.functional()[0];
+  EXPECT_TRUE(f2.applied) << f2.reason;
+  EXPECT_LT((f2.axis_parent - f.axis_parent).norm(), 1e-12);
+  EXPECT_LT((f2.axis_child - f.axis_child).norm(), 1e-12);
+  std::printf("the later pose: mountings moved %.1f / %.1f deg from its own pose's\n", f2.parent_change_deg,
+              f2.child_change_deg);
+  EXPECT_GT(f2.parent_change_deg, 10.0);
+  EXPECT_GT(f2.child_change_deg, 10.0);
 }
 
 TEST_F(BodyFunctional, RefusesTooLittleFlexionANonHingeAndAStillParent) {
