@@ -4,6 +4,7 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace marg {
 namespace {
@@ -21,6 +22,28 @@ float dip_angle(const Vec3& acc_unit, const Vec3& mag_unit) {
 }
 
 float clampf(float v, float lim) { return v > lim ? lim : (v < -lim ? -lim : v); }
+
+// The plausibility, validity and saturation checks compare |v_i| with limits as IEEE bit
+// patterns: for non-negative floats (NaN aside) the unsigned order of the patterns is the
+// order of the values, +inf is 0x7f800000 and a NaN is above it. Exactly the float
+// comparisons, in integer instructions (a VFP compare is a compare, a status transfer and a
+// branch on the Cortex-M4F).
+constexpr std::uint32_t kInfBits = 0x7f800000u;
+constexpr std::uint32_t kNoLimit = 0xffffffffu;  // never exceeded by a finite |v_i|
+
+std::uint32_t abs_bits(float f) {
+  std::uint32_t u = 0;
+  std::memcpy(&u, &f, sizeof u);
+  return u & 0x7fffffffu;
+}
+
+/// The bits of a limit that applies when it is > 0 (compared as |v_i| > limit or ≥ limit).
+std::uint32_t limit_bits(float limit) { return limit > 0.0f ? abs_bits(limit) : kNoLimit; }
+
+/// The bits of the largest |v_i|; ≥ kInfBits when v is not finite (as Eigen's allFinite()).
+std::uint32_t max_abs_bits(const Vec3& v) {
+  return std::max(abs_bits(v[0]), std::max(abs_bits(v[1]), abs_bits(v[2])));
+}
 
 /// Agof::predict(q, (0, 0, 1)) without the terms that multiply the zero components (the same
 /// products and sums in the same order, so the same bits).
@@ -54,7 +77,13 @@ Agof::Agof(const AgofSettings& settings)
       recover_time_us_(seconds_to_us(settings.recover_time_s)),
       imu_after_us_(seconds_to_us(settings.imu_after_s)),
       field_consistent_us_(seconds_to_us(settings.field_consistent_s)),
-      rested_us_(seconds_to_us(3.0f * settings.rest_bias_tau_s)) {
+      rested_us_(seconds_to_us(3.0f * settings.rest_bias_tau_s)),
+      gyro_limit_(limit_bits(plausible_limit(settings.gyro_range_rad_s, settings.max_gyro_rad_s))),
+      acc_limit_(limit_bits(plausible_limit(settings.acc_range_m_s2, settings.max_acc_m_s2))),
+      mag_limit_(limit_bits(plausible_limit(settings.mag_range_uT, settings.max_mag_uT))),
+      gyro_range_(limit_bits(settings.gyro_range_rad_s)),
+      acc_range_(limit_bits(settings.acc_range_m_s2)),
+      mag_range_(limit_bits(settings.mag_range_uT)) {
   reset();
 }
 
@@ -99,7 +128,9 @@ void Agof::reset() {
 
 void Agof::set_gyro_bias(const Vec3& bias_rad_s) {
   if (!bias_rad_s.allFinite()) return;
-  for (int i = 0; i < 3; ++i) bias_[i] = clampf(bias_rad_s[i], settings_.max_bias_rad_s);
+  // + 0 turns a −0 into +0: update() relies on the bias never being −0 when it leaves out a
+  // bias term that is off.
+  for (int i = 0; i < 3; ++i) bias_[i] = clampf(bias_rad_s[i], settings_.max_bias_rad_s) + 0.0f;
 }
 
 Vec3 Agof::predict(const Quat& q, const Vec3& d) {
@@ -168,19 +199,17 @@ bool Agof::gn_direction(const Vec3& h_g, const Vec3& e_g, const Vec3& d_g, const
   return z.allFinite();
 }
 
-namespace {
-bool beyond(const Vec3& v, float limit) { return limit > 0.0f && v.cwiseAbs().maxCoeff() > limit; }
-}  // namespace
-
-std::uint16_t Agof::check_vector(const Vec3& v, float range, float bound, std::uint32_t& implausible) {
-  if (!v.allFinite()) return 1;
-  if (beyond(v, plausible_limit(range, bound))) {
+std::uint16_t Agof::check_vector(const Vec3& v, std::uint32_t range, std::uint32_t limit,
+                                 std::uint32_t& implausible) {
+  const std::uint32_t m = max_abs_bits(v);
+  if (m >= kInfBits) return 1;
+  if (m > limit) {
     diag_.flags |= flag::kImplausible;
     ++implausible;
     return 2;
   }
   if (!(v.squaredNorm() > 0.0f)) return 1;
-  if (range > 0.0f && v.cwiseAbs().maxCoeff() >= range) return 1;
+  if (m >= range) return 1;
   return 0;
 }
 
@@ -252,18 +281,17 @@ UpdateStatus Agof::update(const MargSample& s) {
   diag_ = AgofDiagnostics{};
   diag_.gyro_bias = bias_;
 
-  bool gyro_ok = s.gyr.allFinite();
-  if (gyro_ok && beyond(s.gyr, plausible_limit(settings_.gyro_range_rad_s, settings_.max_gyro_rad_s))) {
+  const std::uint32_t gyr_max = max_abs_bits(s.gyr);
+  bool gyro_ok = gyr_max < kInfBits;
+  if (gyro_ok && gyr_max > gyro_limit_) {
     // Beyond any gyro's output: the rotation over this step is unknown. Skipped like a
     // non-finite reading (the next sample integrates across it, bounded by max_dt).
     gyro_ok = false;
     diag_.flags |= flag::kImplausible;
     ++counters_.gyro_implausible;
   }
-  const bool acc_ok = check_vector(s.acc, settings_.acc_range_m_s2, settings_.max_acc_m_s2,
-                                   counters_.acc_implausible) == 0;
-  bool mag_ok = settings_.use_mag && check_vector(s.mag, settings_.mag_range_uT, settings_.max_mag_uT,
-                                                        counters_.mag_implausible) == 0;
+  const bool acc_ok = check_vector(s.acc, acc_range_, acc_limit_, counters_.acc_implausible) == 0;
+  bool mag_ok = settings_.use_mag && check_vector(s.mag, mag_range_, mag_limit_, counters_.mag_implausible) == 0;
   if (!acc_ok) diag_.flags |= flag::kAccInvalid | flag::kAccRejected;
   if (!mag_ok) diag_.flags |= settings_.use_mag ? flag::kMagInvalid | flag::kMagRejected : flag::kMagRejected;
   if (!s.mag_fresh) diag_.flags |= flag::kMagStale;
@@ -304,7 +332,7 @@ UpdateStatus Agof::update(const MargSample& s) {
   if (recovering_) diag_.flags |= flag::kRecovering;
 
   Vec3 gyr = s.gyr;
-  if (settings_.gyro_range_rad_s > 0.0f && gyr.cwiseAbs().maxCoeff() >= settings_.gyro_range_rad_s)
+  if (gyr_max >= gyro_range_)
     diag_.flags |= flag::kGyroSaturated;
 
   // 1. Gyro with bias removed (q̇_ω = ½ q ⊗ [0, ω_c] enters the fusion below).
@@ -640,17 +668,24 @@ UpdateStatus Agof::update(const MargSample& s) {
     const float kb = dt / (settings_.rest_bias_tau_s + dt);
     for (int i = 0; i < 3; ++i)
       bias_[i] = clampf(bias_[i] + kb * (rest_gyr_lp_[i] - bias_[i]), settings_.max_bias_rad_s);
-  } else if (settings_.zeta != 0.0f || settings_.heading_zeta > 0.0f) {
-    // ζ = 0 and no heading_zeta would add ±0 to a bias already within its limit.
+  } else {
     // ω_e = vec(2 q* ⊗ q ⊗ x) = 2 vec(x); heading_zeta: the un-normalised heading error about
-    // h_g, over the time the fresh field sample stands for.
+    // h_g, over the time the fresh field sample stands for. A term that is off is not added:
+    // ζ = 0 adds ±0 to a bias already within its limit, which leaves it as it is (a bias is
+    // never −0: it starts at +0, set_gyro_bias() makes a −0 +0, and sums of terms that are not
+    // both −0 and clamps cannot make one).
+    const bool heading = settings_.heading_zeta > 0.0f && field_in_use && !startup;
     Vec3 hz = Vec3::Zero();
-    if (settings_.heading_zeta > 0.0f && field_in_use && !startup) {
+    if (heading) {
       const float dtm = static_cast<float>(static_cast<std::int32_t>(field_us)) * 1e-6f;
       hz = (settings_.heading_zeta * 2.0f * dtm * h_g.dot(z_err)) * h_g;
     }
-    for (int i = 0; i < 3; ++i)
-      bias_[i] = clampf(bias_[i] + settings_.zeta * 2.0f * x[i + 1] * dt + hz[i], settings_.max_bias_rad_s);
+    if (settings_.zeta != 0.0f) {
+      for (int i = 0; i < 3; ++i)
+        bias_[i] = clampf(bias_[i] + settings_.zeta * 2.0f * x[i + 1] * dt + hz[i], settings_.max_bias_rad_s);
+    } else if (heading) {
+      for (int i = 0; i < 3; ++i) bias_[i] = clampf(bias_[i] + hz[i], settings_.max_bias_rad_s);
+    }
   }
 
   // 7. Remember the measurement vector for the adaptive reference.

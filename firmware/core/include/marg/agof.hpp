@@ -252,7 +252,9 @@ class Agof {
  private:
   bool try_initialise(const MargSample& s, bool acc_ok, bool mag_ok);
   void learn_field(const Vec3& m, const Vec3& acc_unit);
-  std::uint16_t check_vector(const Vec3& v, float range, float bound, std::uint32_t& implausible);
+  /// 0 valid, 1 invalid (non-finite, zero, at full scale), 2 implausible (beyond the limit);
+  /// range and limit as the bits of |value| (agof.cpp: limit_bits()).
+  std::uint16_t check_vector(const Vec3& v, std::uint32_t range, std::uint32_t limit, std::uint32_t& implausible);
 
   AgofSettings settings_;
   Quat q_ = quat_identity<float>();
@@ -304,6 +306,10 @@ class Agof {
   bool rested_ = false;              ///< the bias has been measured at rest since initialisation
   std::int64_t rest_total_us_ = 0;   ///< time at rest until rested_
   std::int64_t rested_us_ = 0;       ///< 3 rest_bias_tau_s: the rest estimate has converged
+  // plausible_limit() and the full scale of each channel, from the settings once, as the IEEE
+  // bits of the value (or all ones: none) that update() compares |v_i|'s bits with.
+  std::uint32_t gyro_limit_ = 0, acc_limit_ = 0, mag_limit_ = 0;
+  std::uint32_t gyro_range_ = 0, acc_range_ = 0, mag_range_ = 0;
   SampleClock clock_;
   bool initialised_ = false;
   AgofDiagnostics diag_{};
