@@ -4,7 +4,8 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
-#include <cstring>
+
+#include "float_bits.hpp"
 
 namespace marg {
 namespace {
@@ -23,27 +24,11 @@ float dip_angle(const Vec3& acc_unit, const Vec3& mag_unit) {
 
 float clampf(float v, float lim) { return v > lim ? lim : (v < -lim ? -lim : v); }
 
-// The plausibility, validity and saturation checks compare |v_i| with limits as IEEE bit
-// patterns: for non-negative floats (NaN aside) the unsigned order of the patterns is the
-// order of the values, +inf is 0x7f800000 and a NaN is above it. Exactly the float
-// comparisons, in integer instructions (a VFP compare is a compare, a status transfer and a
-// branch on the Cortex-M4F).
-constexpr std::uint32_t kInfBits = 0x7f800000u;
-constexpr std::uint32_t kNoLimit = 0xffffffffu;  // never exceeded by a finite |v_i|
-
-std::uint32_t abs_bits(float f) {
-  std::uint32_t u = 0;
-  std::memcpy(&u, &f, sizeof u);
-  return u & 0x7fffffffu;
-}
-
-/// The bits of a limit that applies when it is > 0 (compared as |v_i| > limit or ≥ limit).
-std::uint32_t limit_bits(float limit) { return limit > 0.0f ? abs_bits(limit) : kNoLimit; }
-
-/// The bits of the largest |v_i|; ≥ kInfBits when v is not finite (as Eigen's allFinite()).
-std::uint32_t max_abs_bits(const Vec3& v) {
-  return std::max(abs_bits(v[0]), std::max(abs_bits(v[1]), abs_bits(v[2])));
-}
+// The plausibility, validity and saturation checks compare |v_i| with the limits as bit
+// patterns (float_bits.hpp).
+using float_bits::kInf;
+using float_bits::limit_bits;
+using float_bits::max_abs_bits;
 
 /// Agof::predict(q, (0, 0, 1)) without the terms that multiply the zero components (the same
 /// products and sums in the same order, so the same bits).
@@ -116,6 +101,8 @@ void Agof::reset() {
   cand_us_ = 0;
   mag_off_.reset();
   ref_offset_ = Vec3::Zero();
+  moved_known_ = moved_ = false;
+  moved_changes_ = 0;
   since_fresh_us_ = 0;
   catchup_us_ = 0;
   rested_ = false;
@@ -157,8 +144,21 @@ Eigen::Matrix<float, 3, 4> Agof::jacobian(const Quat& q, const Vec3& d) {
   return j;
 }
 
-bool Agof::gn_direction(const Vec3& h_g, const Vec3& e_g, const Vec3& d_g, const Vec3& h_b,
-                        const Vec3& e_b, const Vec3& d_b, float w_b, Quat& z) {
+namespace {
+/// w·v, or v itself for a unit weight (1·v is v exactly, so both forms give the same bits; the
+/// unit form has no multiplications by the weight).
+template <bool kUnitWeight, typename T>
+T weigh(float w, const T& v) {
+  if constexpr (kUnitWeight) {
+    return v;
+  } else {
+    return T(w * v);
+  }
+}
+
+template <bool kUnitWeight>
+bool gn_direction_impl(const Vec3& h_g, const Vec3& e_g, const Vec3& d_g, const Vec3& h_b, const Vec3& e_b,
+                       const Vec3& d_b, float w_b, Quat& z) {
   // In the orthonormal basis U = [q, q⊗e_x, q⊗e_y, q⊗e_z] (unit q), the ½-form Jacobian of
   // each reference is J U = [2(h − d), 2[h]×]: J q = 2(h − d) by Euler's theorem (h is d plus
   // a quadratic form in q), and along q⊗e_i the forms move as the rotation does,
@@ -169,13 +169,13 @@ bool Agof::gn_direction(const Vec3& h_g, const Vec3& e_g, const Vec3& d_g, const
   // S z_v = aρ − vρ₀ and z₀ = (ρ₀ − v·z_v)/a, so the 4×4 factorisation becomes a 3×3 LDLᵀ.
   const Vec3 u_g = h_g - d_g;
   const Vec3 u_b = h_b - d_b;
-  const float a = u_g.squaredNorm() + w_b * u_b.squaredNorm() + 0.25f;
-  const Vec3 v = h_g.cross(d_g) + w_b * h_b.cross(d_b);
-  const float r0 = u_g.dot(e_g) + w_b * u_b.dot(e_b);
-  const Vec3 r = -(h_g.cross(e_g) + w_b * h_b.cross(e_b));
-  const float ng = h_g.squaredNorm(), nb = w_b * h_b.squaredNorm();
+  const float a = u_g.squaredNorm() + weigh<kUnitWeight>(w_b, u_b.squaredNorm()) + 0.25f;
+  const Vec3 v = h_g.cross(d_g) + weigh<kUnitWeight>(w_b, h_b.cross(d_b));
+  const float r0 = u_g.dot(e_g) + weigh<kUnitWeight>(w_b, u_b.dot(e_b));
+  const Vec3 r = -(h_g.cross(e_g) + weigh<kUnitWeight>(w_b, h_b.cross(e_b)));
+  const float ng = h_g.squaredNorm(), nb = weigh<kUnitWeight>(w_b, h_b.squaredNorm());
   const auto t = [&](int i, int j) {
-    return (i == j ? ng + nb : 0.0f) - h_g[i] * h_g[j] - w_b * h_b[i] * h_b[j];
+    return (i == j ? ng + nb : 0.0f) - h_g[i] * h_g[j] - weigh<kUnitWeight>(w_b, h_b[i]) * h_b[j];
   };
   const auto s = [&](int i, int j) { return a * t(i, j) - v[i] * v[j]; };
   const Vec3 rs = a * r - r0 * v;
@@ -198,11 +198,18 @@ bool Agof::gn_direction(const Vec3& h_g, const Vec3& e_g, const Vec3& d_g, const
   z << 0.5f * (r0 - v[0] * z1 - v[1] * z2 - v[2] * z3) / a, 0.5f * z1, 0.5f * z2, 0.5f * z3;
   return z.allFinite();
 }
+}  // namespace
+
+bool Agof::gn_direction(const Vec3& h_g, const Vec3& e_g, const Vec3& d_g, const Vec3& h_b,
+                        const Vec3& e_b, const Vec3& d_b, float w_b, Quat& z) {
+  return w_b == 1.0f ? gn_direction_impl<true>(h_g, e_g, d_g, h_b, e_b, d_b, w_b, z)
+                     : gn_direction_impl<false>(h_g, e_g, d_g, h_b, e_b, d_b, w_b, z);
+}
 
 std::uint16_t Agof::check_vector(const Vec3& v, std::uint32_t range, std::uint32_t limit,
                                  std::uint32_t& implausible) {
   const std::uint32_t m = max_abs_bits(v);
-  if (m >= kInfBits) return 1;
+  if (m >= kInf) return 1;
   if (m > limit) {
     diag_.flags |= flag::kImplausible;
     ++implausible;
@@ -211,6 +218,16 @@ std::uint16_t Agof::check_vector(const Vec3& v, std::uint32_t range, std::uint32
   if (!(v.squaredNorm() > 0.0f)) return 1;
   if (m >= range) return 1;
   return 0;
+}
+
+bool Agof::offset_moved() {
+  // A function of the offset in use and ref_offset_ only: computed again when either changed.
+  if (!moved_known_ || mag_off_.changes() != moved_changes_) {
+    moved_ = (mag_off_.offset() - ref_offset_).norm() > std::max(1.0f, 0.25f * settings_.mag_gate_uT);
+    moved_changes_ = mag_off_.changes();
+    moved_known_ = true;
+  }
+  return moved_;
 }
 
 void Agof::learn_field(const Vec3& m, const Vec3& acc_unit) {
@@ -226,6 +243,7 @@ void Agof::learn_field(const Vec3& m, const Vec3& acc_unit) {
   ref_home_ = true;
   have_field_ = true;
   ref_offset_ = mag_off_.offset();
+  moved_known_ = false;
   win_norm_ = win_v_ = 0.0f;
   win_n_ = 0;
   win_active_ = settings_.field_window;
@@ -282,7 +300,7 @@ UpdateStatus Agof::update(const MargSample& s) {
   diag_.gyro_bias = bias_;
 
   const std::uint32_t gyr_max = max_abs_bits(s.gyr);
-  bool gyro_ok = gyr_max < kInfBits;
+  bool gyro_ok = gyr_max < kInf;
   if (gyro_ok && gyr_max > gyro_limit_) {
     // Beyond any gyro's output: the rotation over this step is unknown. Skipped like a
     // non-finite reading (the next sample integrates across it, bounded by max_dt).
@@ -467,8 +485,7 @@ UpdateStatus Agof::update(const MargSample& s) {
         win_active_ = false;
       }
     }
-    if (settings_.mag_offset && have_field_ && !startup && !win_active_ &&
-        (mag_off_.offset() - ref_offset_).norm() > std::max(1.0f, 0.25f * settings_.mag_gate_uT)) {
+    if (settings_.mag_offset && have_field_ && !startup && !win_active_ && offset_moved()) {
       // The offset in use has moved since the reference was learned: the reference is learned
       // again from the corrected field, north on its horizontal part (the field without the
       // offset is the earth's, so its horizontal part is magnetic north; the heading the
@@ -478,6 +495,7 @@ UpdateStatus Agof::update(const MargSample& s) {
       m0_norm_ = home_norm_ = mn;
       ref_home_ = true;
       ref_offset_ = mag_off_.offset();
+      moved_known_ = false;
       if (acc_ok) dip_ref_ = dip_angle(acc_in.normalized(), m_unit);
       diag_.mag_norm_error = 0.0f;
       disturbed = false;

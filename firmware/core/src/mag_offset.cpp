@@ -4,6 +4,8 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
+#include "float_bits.hpp"
+
 namespace marg {
 
 float MagOffset::cos_sq_half(float angle_rad) {
@@ -24,6 +26,7 @@ void MagOffset::reset() {
   locked_ = false;
   last_info_ = last_residual_ = 0.0f;
   counters_ = MagOffsetCounters{};
+  ++changes_;
 }
 
 void MagOffset::restart(const Vec3& mag, bool usable) {
@@ -34,8 +37,9 @@ void MagOffset::restart(const Vec3& mag, bool usable) {
 }
 
 void MagOffset::update(const Vec3& w, float dt, const Vec3& mag, bool mag_usable) {
-  const bool usable = mag_usable && mag.allFinite();
-  if (!(dt > 0.0f) || !std::isfinite(dt) || !w.allFinite()) {
+  // float_bits: the same tests as allFinite() and isfinite(), in integer instructions.
+  const bool usable = mag_usable && float_bits::finite(mag);
+  if (!(dt > 0.0f) || !float_bits::finite(dt) || !float_bits::finite(w)) {
     // A gap in the gyro: the rotation since the pair began is unknown.
     if (have_then_) ++counters_.pairs_dropped;
     restart(mag, usable);
@@ -47,6 +51,7 @@ void MagOffset::update(const Vec3& w, float dt, const Vec3& mag, bool mag_usable
     const Vec3 d = solution_ - offset_;
     const float step = s_.max_rate_uT_s * dt, dn = d.norm();
     offset_ += dn > step ? Vec3((step / dn) * d) : d;
+    ++changes_;
   }
   if (!have_then_) {
     restart(mag, usable);

@@ -62,6 +62,13 @@ function(marg_cm_flags target cpu)
   target_link_libraries(${target} PRIVATE Eigen3::Eigen)
 endfunction()
 
+# Optimisation of the filter cores' own files (firmware/core/src: both AGOF cores, the hard-iron
+# estimate and the gda-xio baseline alike), after the build type's -O2; empty: -O2 as the rest.
+set(MARG_CM_CORE_OPT "" CACHE STRING "extra -O flag for firmware/core/src on the Cortex-M images")
+if(MARG_CM_CORE_OPT)
+  set_source_files_properties(${MARG_CM_CORE_SRC} PROPERTIES COMPILE_OPTIONS "${MARG_CM_CORE_OPT}")
+endif()
+
 foreach(cpu m4f m3 m0)
   # Firmware libraries (the code the board runs): warnings as on the host's firmware code.
   set(fw_src ${MARG_CM_CORE_SRC} ${MARG_CM_APP_SRC} ${MARG_CM_DRV_SRC} ${MARG_HALCM_DIR}/src/cycles.cpp)

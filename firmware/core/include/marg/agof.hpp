@@ -252,6 +252,9 @@ class Agof {
  private:
   bool try_initialise(const MargSample& s, bool acc_ok, bool mag_ok);
   void learn_field(const Vec3& m, const Vec3& acc_unit);
+  /// The offset in use has moved from the one the field reference was learned with (by more
+  /// than max(1, mag_gate/4) µT).
+  bool offset_moved();
   /// 0 valid, 1 invalid (non-finite, zero, at full scale), 2 implausible (beyond the limit);
   /// range and limit as the bits of |value| (agof.cpp: limit_bits()).
   std::uint16_t check_vector(const Vec3& v, std::uint32_t range, std::uint32_t limit, std::uint32_t& implausible);
@@ -301,6 +304,10 @@ class Agof {
   std::int64_t cand_us_ = 0;
   MagOffset mag_off_;
   Vec3 ref_offset_ = Vec3::Zero();  ///< the offset in use when the field reference was learned
+  // offset_moved()'s last answer, valid while moved_known_ and mag_off_.changes() is as then
+  // (ref_offset_'s assignments clear moved_known_).
+  bool moved_known_ = false, moved_ = false;
+  std::uint32_t moved_changes_ = 0;
   std::int64_t since_fresh_us_ = 0;  ///< time since the previous fresh field sample (at most max_dt)
   std::int64_t catchup_us_ = 0;      ///< rejection time still to catch up (mag_catchup)
   bool rested_ = false;              ///< the bias has been measured at rest since initialisation

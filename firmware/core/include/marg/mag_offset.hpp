@@ -73,6 +73,9 @@ class MagOffset {
   [[nodiscard]] float min_info() const { return last_info_; }
   [[nodiscard]] float residual_uT() const { return last_residual_; }
   [[nodiscard]] const MagOffsetCounters& counters() const { return counters_; }
+  /// Counts the steps that may have changed offset() (reset() included), so that a caller can
+  /// keep a function of the offset until it changes (it wraps around: compare for equality).
+  [[nodiscard]] std::uint32_t changes() const { return changes_; }
 
  private:
   void restart(const Vec3& mag, bool usable);
@@ -98,6 +101,7 @@ class MagOffset {
   bool locked_ = false;
   float last_info_ = 0.0f, last_residual_ = 0.0f;
   MagOffsetCounters counters_{};
+  std::uint32_t changes_ = 0;
 };
 
 }  // namespace marg
