@@ -1,4 +1,4 @@
-marg_add_test(test_conventions test_conventions.cpp)
+marg_add_test(test_conventions test_conventions.cpp test_float_bits.cpp)
 target_link_libraries(test_conventions PRIVATE marg_core)
 
 marg_add_test(test_agof test_agof.cpp test_agof_bad_input.cpp test_agof_robust.cpp test_mag_offset.cpp test_agof_heading.cpp)

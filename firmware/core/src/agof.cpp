@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "float_bits.hpp"
+#include "marg/float_bits.hpp"
 
 namespace marg {
 namespace {

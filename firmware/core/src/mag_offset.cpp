@@ -4,7 +4,7 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
-#include "float_bits.hpp"
+#include "marg/float_bits.hpp"
 
 namespace marg {
 

@@ -63,8 +63,13 @@ function(marg_cm_flags target cpu)
 endfunction()
 
 # Optimisation of the filter cores' own files (firmware/core/src: both AGOF cores, the hard-iron
-# estimate and the gda-xio baseline alike), after the build type's -O2; empty: -O2 as the rest.
-set(MARG_CM_CORE_OPT "" CACHE STRING "extra -O flag for firmware/core/src on the Cortex-M images")
+# estimate and the gda-xio baseline alike), after the build type's -O2 (empty: -O2 as the rest).
+# -O3 there unrolls the cores' fixed-count loops and inlines their small helpers: fewer
+# instructions per update for both AGOF cores, the same for gda-xio, at the cost of flash
+# (measured in docs/session-notes/s7-cost.md; docs/cortexm-bench.md has the image sizes).
+# No -ffast-math: -O3 keeps IEEE semantics (the float core stays bit-identical to the host's,
+# checked by the qemu tests).
+set(MARG_CM_CORE_OPT "-O3" CACHE STRING "extra -O flag for firmware/core/src on the Cortex-M images")
 if(MARG_CM_CORE_OPT)
   set_source_files_properties(${MARG_CM_CORE_SRC} PROPERTIES COMPILE_OPTIONS "${MARG_CM_CORE_OPT}")
 endif()
