@@ -793,6 +793,15 @@ TEST_F(BodyFunctional, RecoversTheElbowAxisWithin2DegreesAndBeatsThePoseAlone) {
   ASSERT_TRUE(live.finish(rows, err)) << err;
   EXPECT_EQ(rows_before, 0u);
   ASSERT_TRUE(live.calibrated());
+  // The live guide's progress in the window: the three flexions counted, and the largest turn
+  // between the two sensors' orientations near the gyros' flexion range.
+  ASSERT_EQ(live.flexion_progress().size(), cfg.joints.size());
+  const FlexionProgress& fp = live.flexion_progress()[1];
+  std::printf("live flexion progress: %d flexions, %.1f deg seen (the step's range %.1f deg)\n", fp.flexions, fp.seen_deg,
+              f.flexion_range_deg);
+  EXPECT_EQ(fp.flexions, 3);
+  EXPECT_NEAR(fp.seen_deg, f.flexion_range_deg, 5.0);
+  EXPECT_EQ(live.flexion_progress()[0].flexions, 0);  // the shoulder has no flexion window
   ASSERT_EQ(live.functional().size(), 1u);
   EXPECT_TRUE(live.functional()[0].applied);
   EXPECT_LT((live.functional()[0].axis_parent - f.axis_parent).norm(), 1e-12);

@@ -34,6 +34,7 @@ bool LiveBody::init(const BodyConfig& cfg, const PipelineOptions& o, double wait
   wait_s_ = wait_s;
   pose_pending_ = true;
   pose_start_s_ = cfg.calibration_start_s;
+  flex_.assign(cfg.joints.size(), FlexionProgress{});
   nodes_.clear();
   reports_.assign(cfg.segments.size(), NodeReport{});
   for (std::size_t s = 0; s < cfg.segments.size(); ++s) {
@@ -88,6 +89,7 @@ void LiveBody::add(int node, double node_s, double t_host, const marg_host::Reco
       n.pose.q.push_back(n.series.q.back());
     }
   }
+  if (functional_pending()) track_flexion(static_cast<std::size_t>(seg), t_host);
   if (!have_k_) {
     next_k_ = static_cast<long>(std::ceil(t_host * o_.rate_hz - 1e-9));
     have_k_ = true;
@@ -111,6 +113,32 @@ bool LiveBody::request_pose(double now, double start_s, std::string& error) {
   pose_start_s_ = start_s;
   for (const auto& n : nodes_) n->pose = NodeSeries{};
   return true;
+}
+
+void LiveBody::track_flexion(std::size_t seg, double t_host) {
+  const double hi = o_.functional_opts.min_flexion_deg * 2.0 / 3.0, lo = hi / 2.0;
+  for (std::size_t k = 0; k < cfg_.joints.size(); ++k) {
+    const JointConfig& j = cfg_.joints[k];
+    if (!j.functional() || (j.parent != seg && j.child != seg)) continue;
+    if (t_host < j.flexion_start_s || t_host > j.flexion_end_s) continue;
+    const NodeSeries& p = nodes_[j.parent]->series;
+    const NodeSeries& c = nodes_[j.child]->series;
+    if (p.q.empty() || c.q.empty()) continue;
+    const marg::QuatT<double> rel = marg::quat_mul(marg::quat_conj(p.q.back()), c.q.back());
+    FlexionProgress& f = flex_[k];
+    if (!f.started) {
+      f.rel0 = rel;
+      f.started = true;
+    }
+    const double a = marg::quat_angle(f.rel0, rel) * 180.0 / 3.14159265358979323846;
+    f.seen_deg = std::max(f.seen_deg, a);
+    if (!f.bent && a > hi) {
+      f.bent = true;
+    } else if (f.bent && a < lo) {
+      f.bent = false;
+      ++f.flexions;
+    }
+  }
 }
 
 double LiveBody::calibration_due_s() const {

@@ -28,6 +28,18 @@ class FilterRun;
 
 namespace marg_body {
 
+/// A flexion window's progress as its samples come (the live page's guide; the functional
+/// step itself decides from the gyros once the window has passed): the largest turn of the
+/// child's sensor against the parent's since the window began, and the flexions counted (a
+/// turn past 2/3 of FunctionalOptions::min_flexion_deg, then back under half that).
+struct FlexionProgress {
+  double seen_deg = 0.0;
+  int flexions = 0;
+  bool bent = false;
+  bool started = false;
+  marg::QuatT<double> rel0 = marg::QuatT<double>(1.0, 0.0, 0.0, 0.0);  ///< parent⁻¹ ⊗ child at the start
+};
+
 struct LiveRow {
   double t_s = 0.0;                ///< receiver seconds
   std::vector<double> angles_deg;  ///< BodyConfig::joint_columns() order, NaN where not available
@@ -72,6 +84,10 @@ class LiveBody {
   /// When the pending calibration runs: the pose window's end, or for the first one with
   /// flexion windows in the config (the functional step) the last of their ends if later.
   [[nodiscard]] double calibration_due_s() const;
+  /// The functional step (the config's flexion windows) has not run yet.
+  [[nodiscard]] bool functional_pending() const { return !functional_done_ && o_.functional; }
+  /// Per joint (config order): its flexion window's progress (FlexionProgress).
+  [[nodiscard]] const std::vector<FlexionProgress>& flexion_progress() const { return flex_; }
   /// Per joint with a flexion window, the functional step's report once it has run (axes,
   /// residual, flexion range seen, how far the mountings moved from the pose's; not applied
   /// with the reason when refused). Its axes are applied to every later pose too.
@@ -90,6 +106,7 @@ class LiveBody {
  private:
   struct Node;
   bool calibrate(std::string& error);
+  void track_flexion(std::size_t seg, double t_host);
   void emit_until(double t_end, std::vector<LiveRow>& out);
 
   BodyConfig cfg_;
@@ -104,6 +121,7 @@ class LiveBody {
   double pose_start_s_ = 0.0;  ///< receiver seconds
   std::size_t accepted_ = 0, refusals_ = 0;
   bool functional_done_ = false;  ///< the functional step has run (accepted or refused)
+  std::vector<FlexionProgress> flex_;
   std::vector<FunctionalReport> functional_;
   long next_k_ = 0;  ///< the next grid instant, k / rate_hz
   bool have_k_ = false;
