@@ -3,8 +3,9 @@
 # --http): the page shows the selected node's current quaternion and frame count (checked
 # against marg-recv's own recording), both nodes in the selector, a screenshot, and the
 # "stream stopped" state once the nodes are gone. With --body (the two nodes as upper arm and
-# forearm): the skeleton view's guided pose step (waiting, hold, accepted; then "calibrate
-# now" and a second pose accepted), its joint-angle readouts and plots (the rows marg-recv
+# forearm, and a left arm that never sends, its elbow with a flexion window): the skeleton
+# view's guided pose step (waiting, hold, flex, accepted; then "calibrate now" and a second
+# pose accepted), its joint-angle readouts and plots (the rows marg-recv
 # wrote to --body-out), and per segment its node's link and clock.
 source "$(dirname "$0")/e2e_lib.sh"
 need chromium
@@ -14,10 +15,16 @@ SHOT=${STREAM_SCREENSHOT:-$T/live_view.png}
 # The pose window is in receiver seconds (CLOCK_MONOTONIC): 3.0-4.5 s from now (the filters settle first); the nodes
 # start at once below, and the recording's first seconds are still.
 P0=$(python3 -c 'import time; print("%.3f" % (time.monotonic() + 3.0))')
+# A left arm whose nodes never send, its elbow with a flexion window 0.5 s after the pose: the
+# guided flow's functional step (state flex), then not applied for want of data.
+F0=$(awk -v p="$P0" 'BEGIN { printf "%.3f", p + 1.5 }'); F1=$(awk -v p="$P0" 'BEGIN { printf "%.3f", p + 2.0 }')
 cat >"$T/body.json" <<EOF
 {"name": "arm", "segments": [{"name": "upper_arm_r", "node": 5, "side": "right"},
-  {"name": "forearm_r", "node": 9, "side": "right"}],
- "joints": [{"name": "elbow_r", "type": "elbow", "kind": "2dof", "parent": "upper_arm_r", "child": "forearm_r"}],
+  {"name": "forearm_r", "node": 9, "side": "right"},
+  {"name": "upper_arm_l", "node": 21, "side": "left"}, {"name": "forearm_l", "node": 22, "side": "left"}],
+ "joints": [{"name": "elbow_r", "type": "elbow", "kind": "2dof", "parent": "upper_arm_r", "child": "forearm_r"},
+  {"name": "elbow_l", "type": "elbow", "kind": "2dof", "parent": "upper_arm_l", "child": "forearm_l",
+   "flexion_window": {"start_s": $F0, "end_s": $F1}}],
  "heading": {"segment": "upper_arm_r", "axis": "+x"}, "calibration": {"start_s": $P0, "still_s": 1.5}}
 EOF
 "$MARG_RECV" --listen 127.0.0.1:0 --http 127.0.0.1:0 --out-all "$T/all.csv" --quiet \
@@ -48,6 +55,9 @@ S9=$!; PIDS+=($S9)
 # The pose window: the step says to hold still, then marg-recv accepts the pose.
 holding() { body_json | grep -q '"state":"hold","instruction":"hold the N-pose still for 1.5 s: [0-9.]* s to go'; }
 wait_for 10 holding || fail "the pose step does not say to hold still: $(body_json)"
+# After the pose, the functional step: elbow_l's flexion window, its progress (nothing moves).
+flexing() { body_json | grep -q '"state":"flex","instruction":"flex elbow_l three times, swinging upper_arm_l too: [0-9.]* s to go (0 flexions, 0 deg seen)"'; }
+wait_for 10 flexing || fail "the step does not say to flex the elbow: $(body_json)"
 wait_for 20 has_frames 5 300 || fail "node 5 is not streaming"
 wait_for 20 has_frames 9 300 || fail "node 9 is not streaming"
 wait_for 10 grep -q "body: calibrated" "$T/recv.err" || fail "the pose was not accepted: $(grep body: "$T/recv.err")"
@@ -82,19 +92,23 @@ bpanel=$(grep -o '<section id="body-panel"[^>]*>' "$T/live.html"); echo "$bpanel
 echo "$bpanel" | grep -q 'data-state="accepted"' || fail "the skeleton view does not show the pose accepted"
 echo "$bpanel" | grep -q 'data-poses="2,0"' || fail "the page did not see a second pose accepted"
 echo "$bpanel" | grep -Eq 'data-steps="waiting,hold,(checking,)?accepted"' || fail "calibrate now: the steps shown"
+# The functional step (run once, with the first pose): elbow_l's window shown, nothing
+# counted, not applied (no data).
+grep -q '<tr data-joint="elbow_l" data-flexions="0" data-seen="0" data-applied="false"><td>elbow_l</td><td>[0-9.]* … [0-9.]*</td><td>0</td><td>0</td><td>not applied</td></tr>' \
+  "$T/live.html" || fail "the functional step's row: $(grep -o '<table id="body-functional".\{0,400\}' "$T/live.html")"
 expect_eq "$(grep -c 'body: calibrated, heading' "$T/recv.err")" 2 "poses accepted (marg-recv)"
 win_end=$(sed -n 's/.*body: pose window requested: [0-9.]* … \([0-9.]*\) s$/\1/p' "$T/recv.err")
 [ -n "$win_end" ] || fail "marg-recv did not print the requested window"
 heading=$(sed -n 's/.*body: calibrated, heading in the pose \([-0-9.]*\) deg.*/\1/p' "$T/recv.err" | tail -1)
 echo "$bpanel" | grep -q 'data-drawn="2"' || fail "the skeleton view did not draw both segments"
-grep -q "<p id=\"body-step\" class=\"step\" data-state=\"accepted\">pose accepted: the subject faces $heading deg from north towards west</p>" \
+grep -q "<p id=\"body-step\" class=\"step\" data-state=\"accepted\">pose accepted: the subject faces $heading deg from north towards west; elbow_l: no functional step (a segment has no data)</p>" \
   "$T/live.html" || fail "the pose step does not show marg-recv's acceptance: $(grep -o '<p id="body-step"[^<]*' "$T/live.html")"
 bt=$(echo "$bpanel" | sed -n 's/.* data-t="\([0-9.]*\)".*/\1/p')
 [ -n "$bt" ] || fail "the skeleton view shows no row"
 awk -v t="$bt" -v e="$win_end" 'BEGIN { exit !(t > e) }' || fail "the row shown ($bt s) is not after the second window ($win_end s)"
 wait_for 5 grep -q "^$bt," "$T/joints.csv" || fail "the row at $bt s is not in --body-out"
 jrow=$(grep "^$bt," "$T/joints.csv"); echo "body-out: $jrow"
-expect_eq "$(head -1 "$T/joints.csv")" "t,elbow_r_flexion,elbow_r_pronation" "joint columns"
+expect_eq "$(head -1 "$T/joints.csv")" "t,elbow_r_flexion,elbow_r_pronation,elbow_l_flexion,elbow_l_pronation" "joint columns"
 for c in 2 3; do
   col=$(head -1 "$T/joints.csv" | cut -d, -f$c)
   shown=$(grep -o "<tr data-col=\"$col\" data-value=\"[^\"]*\"><td>$col</td><td>[^<]*</td>" "$T/live.html")

@@ -11,7 +11,10 @@ add_library(marg_recv_ble STATIC src/ble.cpp)
 target_include_directories(marg_recv_ble PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(marg_recv_ble PUBLIC marg_hal PRIVATE PkgConfig::SYSTEMD marg_warnings)
 
-# --body (live joint angles): the body pipeline's live form, linked by the binary only.
-add_executable(marg-recv src/main.cpp src/body_out.cpp)
+# --body (live joint angles): the body pipeline's live form and the page's view of it
+# (BodyOutput), for the binary and test_stream.
+add_library(marg_recv_body STATIC src/body_out.cpp)
+target_link_libraries(marg_recv_body PUBLIC marg_recv_lib marg_body_lib PRIVATE marg_warnings)
+add_executable(marg-recv src/main.cpp)
 target_compile_definitions(marg-recv PRIVATE MARG_RECV_WEB_DIR="${CMAKE_CURRENT_SOURCE_DIR}/web")
-target_link_libraries(marg-recv PRIVATE marg_recv_lib marg_recv_ble marg_body_lib marg_warnings)
+target_link_libraries(marg-recv PRIVATE marg_recv_lib marg_recv_ble marg_recv_body marg_warnings)

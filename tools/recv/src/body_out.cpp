@@ -163,6 +163,31 @@ std::string BodyOutput::json(double now) const {
     state = "hold";
     std::snprintf(b, sizeof b, "hold the N-pose still for %.1f s: %.1f s to go", cfg_.still_s, end - now);
     say = b;
+  } else if (body_.pose_pending() && body_.functional_pending() && now < body_.calibration_due_s()) {
+    // The functional step: the flexion window running now, else the next one.
+    state = "flex";
+    const marg_body::JointConfig* next = nullptr;
+    std::size_t k_next = 0;
+    for (std::size_t k = 0; k < cfg_.joints.size(); ++k) {
+      const marg_body::JointConfig& jc = cfg_.joints[k];
+      if (jc.functional() && now < jc.flexion_end_s && (next == nullptr || jc.flexion_end_s < next->flexion_end_s)) {
+        next = &jc;
+        k_next = k;
+      }
+    }
+    if (next == nullptr) {
+      say = "pose held: the flexion windows are over";
+    } else if (now < next->flexion_start_s) {
+      std::snprintf(b, sizeof b, "get ready: in %.1f s, flex %s three times, swinging %s too", next->flexion_start_s - now,
+                    next->name.c_str(), cfg_.segments[next->parent].name.c_str());
+      say = b;
+    } else {
+      const marg_body::FlexionProgress& fp = body_.flexion_progress()[k_next];
+      std::snprintf(b, sizeof b, "flex %s three times, swinging %s too: %.1f s to go (%d flexions, %.0f deg seen)",
+                    next->name.c_str(), cfg_.segments[next->parent].name.c_str(), next->flexion_end_s - now,
+                    fp.flexions, fp.seen_deg);
+      say = b;
+    }
   } else if (body_.pose_pending()) {
     state = "checking";
     say = "pose window over: the calibration runs once every node's data has passed it";
@@ -176,6 +201,14 @@ std::string BodyOutput::json(double now) const {
     std::snprintf(b, sizeof b, "pose accepted: the subject faces %.1f deg from north towards west",
                   body_.heading_deg() + 0.0);
     say = b;
+    for (const marg_body::FunctionalReport& f : body_.functional()) {
+      if (f.applied)
+        std::snprintf(b, sizeof b, "; %s axis from its flexion: range %.1f deg, residual %.2f dps", f.joint.c_str(),
+                      f.flexion_range_deg, f.residual_dps);
+      else
+        std::snprintf(b, sizeof b, "; %s: no functional step (%s)", f.joint.c_str(), f.reason.c_str());
+      say += b;
+    }
   }
   std::string j = "{\"state\":" + json_string(state) + ",\"instruction\":" + json_string(say) +
                   ",\"reason\":" + json_string(refusal_) + ",\"now_s\":" + num("%.3f", now) +
@@ -190,6 +223,25 @@ std::string BodyOutput::json(double now) const {
          ",\"node\":" + std::to_string(cfg_.segments[s].node) + ",\"present\":" + (r.present ? "true" : "false") +
          ",\"samples\":" + std::to_string(r.samples) + ",\"restarts\":" + std::to_string(r.restarts) +
          ",\"mount_deg\":" + num("%.1f", body_.calibrated() && r.present ? r.mount_deg : NAN) + "}";
+  }
+  // Per joint with a flexion window: the window, the progress seen in it, the step's outcome.
+  j += "],\"functional\":[";
+  bool first = true;
+  for (std::size_t k = 0; k < cfg_.joints.size(); ++k) {
+    const marg_body::JointConfig& jc = cfg_.joints[k];
+    if (!jc.functional()) continue;
+    const marg_body::FlexionProgress& fp = body_.flexion_progress()[k];
+    const marg_body::FunctionalReport* rep = nullptr;
+    for (const marg_body::FunctionalReport& f : body_.functional())
+      if (f.joint == jc.name) rep = &f;
+    const bool decided = !body_.functional_pending() && rep != nullptr;
+    j += std::string(first ? "" : ",") + "{\"joint\":" + json_string(jc.name) + ",\"start_s\":" +
+         num("%.3f", jc.flexion_start_s) + ",\"end_s\":" + num("%.3f", jc.flexion_end_s) +
+         ",\"flexions\":" + std::to_string(fp.flexions) + ",\"seen_deg\":" + num("%.1f", fp.seen_deg) +
+         ",\"applied\":" + (decided ? (rep->applied ? "true" : "false") : "null") +
+         ",\"range_deg\":" + num("%.1f", decided && rep->applied ? rep->flexion_range_deg : NAN) +
+         ",\"residual_dps\":" + num("%.2f", decided && rep->applied ? rep->residual_dps : NAN) + "}";
+    first = false;
   }
   j += "],\"joints\":[";
   for (std::size_t k = 0; k < cfg_.joints.size(); ++k)

@@ -504,11 +504,34 @@ function onBody(b) {
   panel.dataset.t = b.row ? b.row.t.toFixed(6) : '';
   $('body-t').textContent = b.row ? b.row.t.toFixed(2) : '–';
   showBodyNodes();
+  showFunctional(b);
   if (bodyCalAuto && bodyAsked === null && b.state === 'accepted') {
     bodyCalibrate();
   } else if (bodyCalAuto && bodyAsked !== null && decided(b) > bodyAsked && (b.state === 'accepted' || b.state === 'refused')) {
     es.close();
     document.body.dataset.closed = 'true';
+  }
+}
+
+// The functional step per joint with a flexion window: its window, the flexions counted and the
+// largest turn seen in it (marg-recv's live progress), then the step's outcome.
+function showFunctional(b) {
+  const t = $('body-functional'), fs = b.functional || [];
+  t.hidden = fs.length === 0;
+  const tb = t.tBodies[0];
+  tb.replaceChildren();
+  for (const f of fs) {
+    const tr = document.createElement('tr');
+    tr.dataset.joint = f.joint;
+    tr.dataset.flexions = f.flexions;
+    tr.dataset.seen = f.seen_deg === null ? '' : String(f.seen_deg);
+    tr.dataset.applied = f.applied === null ? '' : String(f.applied);
+    const outcome = f.applied === null ? (b.state === 'refused' ? 'refused (above)' : '–')
+      : f.applied ? 'axis found: range ' + f.range_deg.toFixed(1) + '°, residual ' + f.residual_dps.toFixed(2) + ' °/s'
+      : 'not applied';
+    for (const v of [f.joint, f.start_s.toFixed(1) + ' … ' + f.end_s.toFixed(1), f.flexions,
+      f.seen_deg === null ? '–' : f.seen_deg.toFixed(0), outcome]) cell(tr, v);
+    tb.appendChild(tr);
   }
 }
 
