@@ -14,8 +14,9 @@ else()
   set(body_rate_hz 200)
   set(body_slow_build 0)
 endif()
-add_executable(test_body test_isb.cpp test_sto.cpp test_config.cpp test_pipeline.cpp test_hinge.cpp)
-target_link_libraries(test_body PRIVATE marg_body_lib GTest::gtest_main marg_warnings)
+add_executable(test_body test_isb.cpp test_sto.cpp test_config.cpp test_pipeline.cpp test_hinge.cpp test_live_view.cpp)
+# marg_recv_body: marg-recv --body's page view (test_live_view.cpp), on BodyFunctional's capture.
+target_link_libraries(test_body PRIVATE marg_body_lib marg_recv_body GTest::gtest_main marg_warnings)
 target_compile_definitions(test_body PRIVATE MARG_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data"
                            MARG_BODY_TEST_OUT="${CMAKE_CURRENT_BINARY_DIR}"
                            MARG_BODY_TEST_MOTION_S=${body_motion_s} MARG_BODY_TEST_RATE_HZ=${body_rate_hz}

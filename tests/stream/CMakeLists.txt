@@ -2,8 +2,8 @@
 # simulation, marg-recv's host side; and, labelled e2e, the whole path node-sim → socat pty
 # pair (optionally through a corrupting relay) → marg-recv → CSV, and the live view in
 # headless Chromium. The e2e scripts need socat and chromium (tools/deps.sh installs both).
-marg_add_test(test_stream proto_test.cpp recv_test.cpp calview_test.cpp node_output_test.cpp body_view_test.cpp)
-target_link_libraries(test_stream PRIVATE marg_proto marg_recv_lib marg_recv_body marg_node_rig)
+marg_add_test(test_stream proto_test.cpp recv_test.cpp calview_test.cpp node_output_test.cpp)
+target_link_libraries(test_stream PRIVATE marg_proto marg_recv_lib marg_node_rig)
 
 # Test helpers: a relay that corrupts bytes with a fixed seed, and a CSV comparison.
 add_executable(stream-relay relay.cpp)

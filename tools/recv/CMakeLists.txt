@@ -12,7 +12,7 @@ target_include_directories(marg_recv_ble PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/incl
 target_link_libraries(marg_recv_ble PUBLIC marg_hal PRIVATE PkgConfig::SYSTEMD marg_warnings)
 
 # --body (live joint angles): the body pipeline's live form and the page's view of it
-# (BodyOutput), for the binary and test_stream.
+# (BodyOutput), for the binary and test_body.
 add_library(marg_recv_body STATIC src/body_out.cpp)
 target_link_libraries(marg_recv_body PUBLIC marg_recv_lib marg_body_lib PRIVATE marg_warnings)
 add_executable(marg-recv src/main.cpp)
