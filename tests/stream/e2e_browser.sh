@@ -12,9 +12,10 @@ need chromium
 need python3
 SHOT=${STREAM_SCREENSHOT:-$T/live_view.png}
 
-# The pose window is in receiver seconds (CLOCK_MONOTONIC): 3.0-4.5 s from now (the filters settle first); the nodes
+# The pose window is in receiver seconds (CLOCK_MONOTONIC): 3.5-5.0 s from now (the filters settle first; 3.0 s left
+# node 5 unsettled once, spread 2.8°, at a load of ~10); the nodes
 # start at once below, and the recording's first seconds are still.
-P0=$(python3 -c 'import time; print("%.3f" % (time.monotonic() + 3.0))')
+P0=$(python3 -c 'import time; print("%.3f" % (time.monotonic() + 3.5))')
 # A left arm whose nodes never send, its elbow with a flexion window 0.5 s after the pose: the
 # guided flow's functional step (state flex), then not applied for want of data.
 F0=$(awk -v p="$P0" 'BEGIN { printf "%.3f", p + 1.5 }'); F1=$(awk -v p="$P0" 'BEGIN { printf "%.3f", p + 2.0 }')
