@@ -97,6 +97,37 @@ class BodyPipeline : public ::testing::Test {
     std::stable_sort(items.begin(), items.end(), [](const LiveItem& a, const LiveItem& b) { return a.t_host < b.t_host; });
     return items;
   }
+  // marg-body's run on the capture (into r) and the capture's rows as LiveBody is fed them.
+  static std::vector<LiveItem> offline_and_live_items(const BodyConfig& cfg, PipelineResult& r) {
+    std::string err;
+    EXPECT_TRUE(run_pipeline(cfg, files(dir), PipelineOptions{}, r, err)) << err;
+    return r.nodes.empty() ? std::vector<LiveItem>{} : live_items(cfg, r);
+  }
+  // Every live row is marg-body's row at its grid instant (100 Hz): the same angles within
+  // 1e-9°, empty in the same places, and at least 90 % of the cells with a value.
+  static void expect_offline_rows(const std::vector<LiveRow>& rows, const PipelineResult& r) {
+    ASSERT_FALSE(r.grid_s.empty());
+    const long k0 = std::lround(r.grid_s.front() * 100.0);
+    double worst = 0.0;
+    std::size_t nan_mismatch = 0, finite = 0;
+    for (const LiveRow& row : rows) {
+      const long k = std::lround(row.t_s * 100.0) - k0;
+      ASSERT_TRUE(k >= 0 && k < static_cast<long>(r.grid_s.size())) << row.t_s;
+      ASSERT_NEAR(r.grid_s[static_cast<std::size_t>(k)], row.t_s, 1e-9);
+      ASSERT_EQ(row.angles_deg.size(), r.columns.size());
+      for (std::size_t c = 0; c < r.columns.size(); ++c) {
+        const double a = row.angles_deg[c], b = r.angles_deg[static_cast<std::size_t>(k)][c];
+        if (std::isnan(a) != std::isnan(b)) ++nan_mismatch;
+        else if (!std::isnan(a)) {
+          ++finite;
+          worst = std::max(worst, std::fabs(a - b));
+        }
+      }
+    }
+    EXPECT_EQ(nan_mismatch, 0u);
+    EXPECT_GT(finite, rows.size() * r.columns.size() * 9 / 10);
+    EXPECT_LT(worst, 1e-9);
+  }
   static BodyConfig config() {
     BodyConfig c;
     std::string err;
@@ -420,10 +451,9 @@ TEST_F(BodyPipeline, LiveRowsEqualTheOfflinePipelineOnTheSameSamples) {
   // then a node that never sends and one dropping out, and a pose window after the end.
   const BodyConfig cfg = config();
   PipelineResult r;
-  std::string err;
-  ASSERT_TRUE(run_pipeline(cfg, files(dir), PipelineOptions{}, r, err)) << err;
-  const std::vector<LiveItem> items = live_items(cfg, r);
+  const std::vector<LiveItem> items = offline_and_live_items(cfg, r);
   ASSERT_FALSE(items.empty());
+  std::string err;
   LiveBody live;
   ASSERT_TRUE(live.init(cfg, PipelineOptions{}, 0.2, err)) << err;
   std::vector<LiveRow> rows;
@@ -443,23 +473,8 @@ TEST_F(BodyPipeline, LiveRowsEqualTheOfflinePipelineOnTheSameSamples) {
   EXPECT_EQ(live.unknown_samples() + live.stale_samples() + live.stepped_back_samples() + live.late_samples(), 0u);
   EXPECT_DOUBLE_EQ(live.heading_deg(), r.heading_deg);
   ASSERT_EQ(rows.size(), r.grid_s.size());
-  double worst = 0.0;
-  std::size_t nan_mismatch = 0, finite = 0;
-  for (std::size_t g = 0; g < rows.size(); ++g) {
-    EXPECT_NEAR(rows[g].t_s, r.grid_s[g], 1e-9) << g;
-    ASSERT_EQ(rows[g].angles_deg.size(), r.columns.size());
-    for (std::size_t c = 0; c < r.columns.size(); ++c) {
-      const double a = rows[g].angles_deg[c], b = r.angles_deg[g][c];
-      if (std::isnan(a) != std::isnan(b)) ++nan_mismatch;
-      else if (!std::isnan(a)) {
-        ++finite;
-        worst = std::max(worst, std::fabs(a - b));
-      }
-    }
-  }
-  EXPECT_EQ(nan_mismatch, 0u);
-  EXPECT_GT(finite, rows.size() * r.columns.size() * 9 / 10);
-  EXPECT_LT(worst, 1e-9);
+  EXPECT_NEAR(rows.front().t_s, r.grid_s.front(), 1e-9);
+  expect_offline_rows(rows, r);
   // Each row's segment orientations (the skeleton view's) give that row's angles, and each
   // segment's Y axis (up along it) is vertical in the pose, whatever the sensor's mounting.
   double seg_worst = 0.0, pose_tilt = 0.0;
@@ -564,10 +579,9 @@ TEST_F(BodyPipeline, LiveCalibrateNowRetriesAfterARefusalAndKeepsTheCalibrationW
   // requested 10 s in, in the movement, is refused and the rows go on with that calibration.
   const BodyConfig cfg = config();
   PipelineResult r;
-  std::string err;
-  ASSERT_TRUE(run_pipeline(cfg, files(dir), PipelineOptions{}, r, err)) << err;
-  const std::vector<LiveItem> items = live_items(cfg, r);
+  const std::vector<LiveItem> items = offline_and_live_items(cfg, r);
   ASSERT_FALSE(items.empty());
+  std::string err;
   ASSERT_LT(items.front().t_host + 0.1, cfg.calibration_start_s);  // time to ask for it
   BodyConfig early = cfg;
   early.calibration_start_s = items.front().t_host - 10.0;
@@ -618,25 +632,7 @@ TEST_F(BodyPipeline, LiveCalibrateNowRetriesAfterARefusalAndKeepsTheCalibrationW
   // refused re-calibration.
   ASSERT_GT(rows.size(), r.grid_s.size() * 9 / 10);
   ASSERT_GT(rows.size(), rows_at_move + 300);  // rows after the refused window (3 s and more)
-  const long k0 = std::lround(r.grid_s.front() * 100.0);
-  double worst = 0.0;
-  std::size_t nan_mismatch = 0, finite = 0;
-  for (const LiveRow& row : rows) {
-    const long k = std::lround(row.t_s * 100.0) - k0;
-    ASSERT_TRUE(k >= 0 && k < static_cast<long>(r.grid_s.size())) << row.t_s;
-    ASSERT_NEAR(r.grid_s[static_cast<std::size_t>(k)], row.t_s, 1e-9);
-    for (std::size_t c = 0; c < r.columns.size(); ++c) {
-      const double a = row.angles_deg[c], b = r.angles_deg[static_cast<std::size_t>(k)][c];
-      if (std::isnan(a) != std::isnan(b)) ++nan_mismatch;
-      else if (!std::isnan(a)) {
-        ++finite;
-        worst = std::max(worst, std::fabs(a - b));
-      }
-    }
-  }
-  EXPECT_EQ(nan_mismatch, 0u);
-  EXPECT_GT(finite, rows.size() * r.columns.size() * 9 / 10);
-  EXPECT_LT(worst, 1e-9);
+  expect_offline_rows(rows, r);
 }
 
 TEST(BodyEvalJoints, ScoresAcrossTheWrapAndCountsWhatItSkips) {
