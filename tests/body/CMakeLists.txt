@@ -67,8 +67,8 @@ add_test(NAME body_cli_heading_window_usage
   COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:marg-body>;--config;b.json;--out;x;--heading-correction;--heading-window;0;node1.csv"
           -DRC=2 "-DREGEX=--heading-window S" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect.cmake)
 add_test(NAME body_cli_gait_knee_usage
-  COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:marg-scenario>;--name;gait-knee;--seed;1;--calib-flexions;3;--out;x"
-          -DRC=2 "-DREGEX=gait-knee takes none of --calib-flexions" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect.cmake)
+  COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:marg-scenario>;--name;gait-knee;--seed;1;--pose-axial-error;10;--out;x"
+          -DRC=2 "-DREGEX=gait-knee takes none of --pose-axial-error" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect.cmake)
 set_tests_properties(body_cli_gait_knee_usage PROPERTIES LABELS body)
 set_tests_properties(body_cli_scenario_body_eval body_cli_config_error body_cli_joints_usage
                      body_cli_forearm_dipole_usage body_cli_heading_window_usage PROPERTIES LABELS body)

@@ -37,6 +37,26 @@ std::string dir_of(const std::string& name) {
   return d;
 }
 
+/// A segment's Z (the elbow's or knee's flexion axis) in its sensor's frame, from a scenario's
+/// truth_mount.csv (the sensor → segment rotation).
+Vec3d true_hinge_axis(const std::string& dir, int node) {
+  std::ifstream f(dir + "/truth_mount.csv");
+  std::string line;
+  std::getline(f, line);
+  while (std::getline(f, line)) {
+    int id = 0;
+    double w = 0, x = 0, y = 0, z = 0;
+    if (std::sscanf(line.c_str(), "%d,%lf,%lf,%lf,%lf", &id, &w, &x, &y, &z) == 5 && id == node)
+      return marg::rotation_matrix(Quatd(w, x, y, z)).transpose() * Vec3d::UnitZ();
+  }
+  ADD_FAILURE() << "node " << node << " not in " << dir << "/truth_mount.csv";
+  return Vec3d::Zero();
+}
+
+double axis_angle_deg(const Vec3d& a, const Vec3d& b) {
+  return std::acos(std::min(1.0, std::fabs(a.normalized().dot(b.normalized())))) / kDeg;
+}
+
 }  // namespace
 
 TEST(BodyAlign, SlerpResamplingMarksGaps) {
@@ -695,20 +715,7 @@ class BodyFunctional : public BodyPipeline {
     EXPECT_TRUE(load_body_config(fdir + "/body.json", c, err)) << err;
     return c;
   }
-  /// The hinge (segment Z) axis in the sensor's frame from truth_mount.csv (sensor → segment).
-  static Vec3d true_axis(int node) {
-    std::ifstream f(fdir + "/truth_mount.csv");
-    std::string line;
-    std::getline(f, line);
-    while (std::getline(f, line)) {
-      int id = 0;
-      double w = 0, x = 0, y = 0, z = 0;
-      if (std::sscanf(line.c_str(), "%d,%lf,%lf,%lf,%lf", &id, &w, &x, &y, &z) == 5 && id == node)
-        return marg::rotation_matrix(Quatd(w, x, y, z)).transpose() * Vec3d::UnitZ();
-    }
-    ADD_FAILURE() << "node " << node << " not in truth_mount.csv";
-    return Vec3d::Zero();
-  }
+  static Vec3d true_axis(int node) { return true_hinge_axis(fdir, node); }
   static std::map<std::string, double> fscore(const PipelineResult& r) {
     const std::string keep = dir;
     dir = fdir;
@@ -734,10 +741,7 @@ TEST_F(BodyFunctional, RecoversTheElbowAxisWithin2DegreesAndBeatsThePoseAlone) {
   ASSERT_EQ(fr.functional.size(), 1u);
   const FunctionalReport& f = fr.functional[0];
   ASSERT_TRUE(f.applied) << f.reason;
-  const auto err_deg = [](const Vec3d& a, const Vec3d& b) {
-    return std::acos(std::min(1.0, std::fabs(a.normalized().dot(b.normalized())))) / kDeg;
-  };
-  const double e_parent = err_deg(f.axis_parent, true_axis(2)), e_child = err_deg(f.axis_child, true_axis(3));
+  const double e_parent = axis_angle_deg(f.axis_parent, true_axis(2)), e_child = axis_angle_deg(f.axis_child, true_axis(3));
   const std::map<std::string, double> fs = fscore(fr), ps = fscore(pr);
   std::printf("functional elbow: axis error upper arm %.2f deg, forearm %.2f deg; residual %.2f dps, conditioning %.4f, "
               "flexion range %.1f deg, mountings moved %.1f / %.1f deg\n",
@@ -968,9 +972,42 @@ TEST(BodyGait, KneeHipAndAnkleAnglesAgainstTheTruth) {
   EXPECT_LT(m["hip_r_flexion"], 1.5);
   EXPECT_LT(m["ankle_r_dorsiflexion"], 1.5);
   // Options that belong to the arm are refused.
-  o.calib_flexions = 3;
+  o.pose_axial_deg = 5.0;
   EXPECT_FALSE(write_gait_knee(o, d, err));
-  EXPECT_EQ(err, "gait-knee has no calibration flexions, pose error or forearm magnet");
+  EXPECT_EQ(err, "gait-knee has no pose error or forearm magnet");
+}
+
+// gait-knee with three knee flexions after the pose (the thigh swinging): the functional step
+// finds the knee's axis in the shank's sensor frame within 2° and the thigh's within 4°.
+TEST(BodyGait, KneeAxisFromCalibrationFlexions) {
+  LimbScenarioOptions o;
+  o.seed = 2;
+  o.motion_s = MARG_BODY_TEST_FC_MOTION_S;
+  o.rate_hz = MARG_BODY_TEST_RATE_HZ;
+  o.calib_flexions = 3;
+  const std::string d = dir_of("gait_fc");
+  std::string err;
+  ASSERT_TRUE(write_gait_knee(o, d, err)) << err;
+  BodyConfig cfg;
+  ASSERT_TRUE(load_body_config(d + "/body.json", cfg, err)) << err;
+  ASSERT_TRUE(cfg.joints[1].functional());
+  EXPECT_EQ(cfg.joints[1].flexion_end_s, 11.5);
+  PipelineResult r;
+  ASSERT_TRUE(run_pipeline(cfg, {d + "/node1.csv", d + "/node2.csv", d + "/node3.csv", d + "/node4.csv"},
+                           PipelineOptions{}, r, err))
+      << err;
+  ASSERT_EQ(r.functional.size(), 1u);
+  const FunctionalReport& f = r.functional[0];
+  ASSERT_TRUE(f.applied) << f.reason;
+  const double e_thigh = axis_angle_deg(f.axis_parent, true_hinge_axis(d, 2));
+  const double e_shank = axis_angle_deg(f.axis_child, true_hinge_axis(d, 3));
+  std::printf("knee axis error: thigh %.2f deg, shank %.2f deg; residual %.2f dps, conditioning %.4f, flexion range %.1f deg\n",
+              e_thigh, e_shank, f.residual_dps, f.conditioning, f.flexion_range_deg);
+  // Bounds from seeds 1-5 (the note): the thigh 1.4-3.2° (its soft tissue slides with the
+  // knee), the shank 0.35-0.92°.
+  EXPECT_LT(e_thigh, 4.0);
+  EXPECT_LT(e_shank, 2.0);
+  EXPECT_NEAR(f.flexion_range_deg, 100.0, 5.0);
 }
 
 // marg-body --plot: one PNG per joint from joints.csv, by gnuplot (skipped, saying what to

@@ -37,7 +37,8 @@ int usage(int rc) {
                "               --pose-axial-error DEG: the upper arm turned DEG about its long\n"
                "               axis while the pose is held (and the flexions)\n"
                "  --name gait-knee --out DIR: the same for pelvis/thigh/shank/foot walking on a\n"
-               "               treadmill (hip, knee, ankle truth; --duration, --errors)\n");
+               "               treadmill (hip, knee, ankle truth; --duration, --errors, and\n"
+               "               --calib-flexions N: knee flexions, the knee's flexion_window)\n");
   return rc;
 }
 
@@ -137,9 +138,9 @@ int main(int argc, char** argv) {
   std::string err;
   if (name == "upper-limb-reach" || name == "gait-knee") {
     const bool gait = name == "gait-knee";
-    if (gait && (calib_flexions != 0 || pose_axial_error != 0.0 || forearm_dipole > 0.0 || base_heading_error != 0.0)) {
-      std::fprintf(stderr, "marg-scenario: gait-knee takes none of --calib-flexions, --pose-axial-error, "
-                           "--forearm-dipole, --base-heading-error\n");
+    if (gait && (pose_axial_error != 0.0 || forearm_dipole > 0.0 || base_heading_error != 0.0)) {
+      std::fprintf(stderr, "marg-scenario: gait-knee takes none of --pose-axial-error, --forearm-dipole, "
+                           "--base-heading-error\n");
       return 2;
     }
     marg_body::LimbScenarioOptions lo;

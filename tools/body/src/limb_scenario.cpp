@@ -191,9 +191,19 @@ ChainState gait_chain(double t, const Timing& tm) {
                                                    5.0 * std::cos(w * ph)) * (e * kDeg));
   // Hip flexion +30…−10°, a little adduction and rotation.
   const Vec3d hip(10.0 + 20.0 * std::cos(w * ph), 5.0 * std::sin(w * ph + 0.3), 5.0 * std::sin(w * ph + 1.0));
-  c.r[1] = c.r[0] * joint_rotation(JointType::Hip, Side::Right, hip * (e * kDeg));
   // Knee: the loading response (~15°) and the swing (~65°); rotation ±5°; no varus (2 DoF).
-  const double knee_flex = e * (3.0 + 12.0 * phase_bump(ph, 0.15, 0.07) + 60.0 * phase_bump(ph, 0.72, 0.1));
+  double knee_flex = e * (3.0 + 12.0 * phase_bump(ph, 0.15, 0.07) + 60.0 * phase_bump(ph, 0.72, 0.1));
+  // The calibration flexions (as the arm's): the knee 0–100° and back per cycle while the
+  // thigh swings in flexion and abduction and turns about its long axis, from rest to rest.
+  Vec3d hip_cal = Vec3d::Zero();
+  const double tf = t - kHold;
+  if (tm.flexions > 0 && tf > 0.0 && tf < tm.flex_s()) {
+    const double win = 0.5 * (1.0 - std::cos(w * tf / tm.flex_s()));
+    hip_cal = Vec3d(25.0 * std::sin(w * tf / 3.1), 12.0 * std::sin(w * tf / 2.3), 15.0 * std::sin(w * tf / 1.9)) * win;
+    knee_flex += 50.0 * (1.0 - std::cos(w * tf / kFlexCycle));
+    c.activity = std::max(c.activity, win);
+  }
+  c.r[1] = c.r[0] * joint_rotation(JointType::Hip, Side::Right, hip * (e * kDeg) + hip_cal * kDeg);
   c.slide_rad = knee_flex * kDeg;
   c.r[2] = c.r[1] * joint_rotation(JointType::Knee, Side::Right,
                                    Vec3d(knee_flex, 0.0, e * 5.0 * std::sin(w * ph + 0.5)) * kDeg);
@@ -222,6 +232,19 @@ Mat3d gait_nominal_mount(int i) {
     case 3: return from_columns(X, -Z, Y);   // top of the foot: z up, x forward
     default: return from_columns(-Y, X, Z);  // lateral thigh / shank: z lateral, x distal
   }
+}
+
+/// The body config text with the calibration flexions' window on the joint whose child is
+/// `child` (the functional step, pipeline.hpp); unchanged without flexions.
+std::string with_flexion_window(const std::string& json, const std::string& child, const Timing& tm) {
+  std::string out = json;
+  if (tm.flexions == 0) return out;
+  const std::string key = "\"child\": \"" + child + "\"}";
+  char win[200];
+  std::snprintf(win, sizeof win, "\"child\": \"%s\",\n     \"flexion_window\": {\"start_s\": %.1f, \"end_s\": %.1f}}",
+                child.c_str(), kHold, kHold + tm.flex_s());
+  out.replace(out.find(key), key.size(), win);
+  return out;
 }
 
 struct Mount {
@@ -438,14 +461,7 @@ bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir
   if (o.calib_flexions < 0 || o.calib_flexions > 20) return fail(error, "calibration flexions must be 0 … 20");
   const Timing tm = timing_of(o);
   // With calibration flexions the elbow gets their window (the functional step, pipeline.hpp).
-  std::string body_json = kBodyJson;
-  if (tm.flexions > 0) {
-    const std::string child = "\"child\": \"forearm_r\"}";
-    char win[160];
-    std::snprintf(win, sizeof win, "\"child\": \"forearm_r\",\n     \"flexion_window\": {\"start_s\": %.1f, \"end_s\": %.1f}}",
-                  kHold, kHold + tm.flex_s());
-    body_json.replace(body_json.find(child), child.size(), win);
-  }
+  const std::string body_json = with_flexion_window(kBodyJson, "forearm_r", tm);
   BodyConfig cfg;
   if (!parse_body_config(body_json, "body.json", cfg, error)) return false;
   {
@@ -478,14 +494,16 @@ bool write_upper_limb_reach(const LimbScenarioOptions& o, const std::string& dir
 bool write_gait_knee(const LimbScenarioOptions& o, const std::string& dir, std::string& error) {
   if (!(o.motion_s > 0.0) || !(o.rate_hz > 0.0) || !(o.mag_rate_hz > 0.0))
     return fail(error, "motion duration and rates must be > 0");
-  if (o.calib_flexions != 0 || o.pose_axial_deg != 0.0 || o.forearm_dipole_m > 0.0)
-    return fail(error, "gait-knee has no calibration flexions, pose error or forearm magnet");
-  Timing tm = timing_of(o);
+  if (o.calib_flexions < 0 || o.calib_flexions > 20) return fail(error, "calibration flexions must be 0 … 20");
+  if (o.pose_axial_deg != 0.0 || o.forearm_dipole_m > 0.0)
+    return fail(error, "gait-knee has no pose error or forearm magnet");
+  const Timing tm = timing_of(o);
+  const std::string body_json = with_flexion_window(kGaitJson, "shank_r", tm);
   BodyConfig cfg;
-  if (!parse_body_config(kGaitJson, "body.json", cfg, error)) return false;
+  if (!parse_body_config(body_json, "body.json", cfg, error)) return false;
   {
     std::ofstream f(dir + "/body.json");
-    if (!(f << kGaitJson)) return fail(error, "cannot write " + dir + "/body.json");
+    if (!(f << body_json)) return fail(error, "cannot write " + dir + "/body.json");
   }
   ChainModel m;
   m.chain = [tm](double t) { return gait_chain(t, tm); };

@@ -86,7 +86,8 @@ struct LimbPose {
 
 /// The `gait-knee` scenario: pelvis → thigh → shank → foot (right leg) walking on a treadmill
 /// (the pelvis stays in place, bobbing), with the same phases, mounting, sensor errors, clocks
-/// and files as above (calibration flexions, the pose error and the magnet are refused):
+/// and files as above (the pose error and the magnet are refused; calibration flexions are
+/// the knee's, 0–100° per 2.5 s while the thigh swings, with body.json's knee window):
 /// 0 … 4 s the standing pose (calibration 1 … 3 s), then D s of gait at 1.1 s per stride,
 /// ramped in and out over 2 s: hip flexion +30…−10° with ±5° adduction and rotation (ball),
 /// knee flexion (Grood & Suntay) ~15° at loading and ~63° in swing with ±5° rotation and no
