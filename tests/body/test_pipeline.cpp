@@ -93,7 +93,9 @@ class BodyPipeline : public ::testing::Test {
   static std::string capture_once(const std::string& name, const LimbScenarioOptions& o) {
     const std::string d = dir_of(name);
     std::string err;
-    if (!std::filesystem::exists(d + "/body.json")) EXPECT_TRUE(write_upper_limb_reach(o, d, err)) << err;
+    if (!std::filesystem::exists(d + "/body.json")) {
+      EXPECT_TRUE(write_upper_limb_reach(o, d, err)) << err;
+    }
     return d;
   }
   static std::vector<std::string> files(const std::string& d) {
