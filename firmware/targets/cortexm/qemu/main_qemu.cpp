@@ -624,9 +624,25 @@ BenchResult bench_core(const char* path, Core& core, Convert convert, std::uint3
   return res;
 }
 
+/// 2k instructions (k ≥ 1): a loop of known length, as calibration_line()'s.
+void spin(std::uint32_t k) {
+#if defined(__ARM_ARCH_6M__)
+  __asm volatile("1: sub %0, #1\n   bne 1b\n" : "+l"(k) : : "cc");
+#else
+  __asm volatile("1: subs %0, %0, #1\n   bne 1b\n" : "+l"(k) : : "cc");
+#endif
+}
+
 std::uint64_t empty_window_ticks(std::uint32_t n) {
+  // A timer read is quantised to a tick (40 instructions on mps2, 62.5 on the micro:bit), so n
+  // windows of one length that all start at the same phase of the tick read the same whole
+  // number of ticks, up to a tick off the overhead, and every count of the run moves with it
+  // (it depended on the image's layout). Each window here starts after a spin of another
+  // length (2–1000 instructions), which spreads the start over the phases: the mean is then
+  // the overhead. The updates' own windows start at varying phases already.
   std::uint64_t sum = 0;
   for (std::uint32_t i = 0; i < n; ++i) {
+    spin(1 + i % 500);
     const std::uint64_t a = hal::cm::cycles::ticks();
     __asm volatile("" ::: "memory");
     const std::uint64_t b = hal::cm::cycles::ticks();
