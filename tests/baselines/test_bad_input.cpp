@@ -4,8 +4,11 @@
 
 #include <limits>
 #include <random>
+#include <type_traits>
+#include <utility>
 
 #include "baseline_synthetic.hpp"
+#include "marg/agof.hpp"
 #include "marg/fqa.hpp"
 #include "marg/gda.hpp"
 #include "marg/kf.hpp"
@@ -170,6 +173,75 @@ TEST(BaselineBadSensor, FqaHoldsWithoutAPair) {
   EXPECT_EQ(f.update(s), UpdateStatus::Ok);
   EXPECT_EQ(f.orientation(), q0);
   EXPECT_EQ(f.counters().held, 2u);
+}
+
+// The shared plausibility gate (marg/plausibility.hpp, the AGOF core's bounds): one gyro
+// sample of 1e6 rad/s and ±1e30 in the accelerometer and the magnetometer, on moving data,
+// are screened out and counted, and the run stays with the clean one. Without the gate
+// (bounds 0), the one gyro sample wrecks the filters that integrate it.
+template <class F>
+double screened_run(std::decay_t<decltype(std::declval<F&>().settings())> st,
+                    bool& gyro_used, F* out = nullptr) {
+  synth::Options o;
+  o.duration_s = 20.0;
+  const synth::Data d = synth::make(o);
+  F f(st), clean(st);
+  gyro_used = false;
+  for (std::size_t k = 0; k < d.samples.size(); ++k) {
+    marg::MargSample s = d.samples[k];
+    (void)clean.update(s);
+    if (k == 500) s.gyr = marg::Vec3(1e6f, 1e6f, 1e6f);
+    if (k == 600) s.acc[0] = 1e30f;
+    if (k == 700) s.mag[2] = -1e30f;
+    const UpdateStatus st_k = f.update(s);
+    if (k == 500) gyro_used = st_k == UpdateStatus::Ok;
+    if (k == 500 || k == 600 || k == 700) {
+      if (st.plausible.gyro_rad_s > 0.0f) { EXPECT_TRUE(f.diagnostics().flags & marg::flag::kImplausible) << k; }
+    }
+    if (k == 600 && st.plausible.acc_m_s2 > 0.0f) { EXPECT_TRUE(f.diagnostics().flags & marg::flag::kAccInvalid); }
+    if (k == 700 && st.plausible.mag_uT > 0.0f) { EXPECT_TRUE(f.diagnostics().flags & marg::flag::kMagInvalid); }
+    EXPECT_TRUE(f.orientation().allFinite()) << k;
+  }
+  if (out) *out = f;
+  const marg::Quat a = f.orientation(), b = clean.orientation();
+  return marg::quat_angle<float>(a, b) * 180.0 / marg::kPi<double>;
+}
+
+template <class F>
+void check_gate(bool integrates_gyro) {
+  auto st = F().settings();
+  EXPECT_FLOAT_EQ(st.plausible.gyro_rad_s, marg::AgofSettings::product_default().max_gyro_rad_s);
+  EXPECT_FLOAT_EQ(st.plausible.acc_m_s2, marg::AgofSettings::product_default().max_acc_m_s2);
+  EXPECT_FLOAT_EQ(st.plausible.mag_uT, marg::AgofSettings::product_default().max_mag_uT);
+  bool gyro_used = true;
+  F f(st);
+  EXPECT_LT(screened_run<F>(st, gyro_used, &f), 0.5);
+  EXPECT_EQ(gyro_used, !integrates_gyro);  // BadGyro where the gyro is used (FQA ignores it)
+  EXPECT_EQ(f.counters().implausible.gyro, 1u);
+  EXPECT_EQ(f.counters().implausible.acc, 1u);
+  EXPECT_EQ(f.counters().implausible.mag, 1u);
+  if (integrates_gyro) {
+    st.plausible = marg::PlausibleBounds{0.0f, 0.0f, 0.0f};
+    EXPECT_GT(screened_run<F>(st, gyro_used), 5.0);  // the gate is what keeps it out
+    EXPECT_TRUE(gyro_used);
+  }
+}
+
+TEST(BaselinePlausibility, KfScreensHugeValuesLikeAgof) { check_gate<marg::Kf>(true); }
+TEST(BaselinePlausibility, GdaScreensHugeValuesLikeAgof) { check_gate<marg::Gda>(true); }
+TEST(BaselinePlausibility, FqaScreensHugeValuesLikeAgof) { check_gate<marg::Fqa>(false); }
+
+TEST(BaselinePlausibility, AgofPaperPresetHasTheGate) {
+  const auto s = marg::AgofSettings::paper();
+  EXPECT_FLOAT_EQ(s.max_gyro_rad_s, marg::kPlausibleGyroRadS);
+  EXPECT_FLOAT_EQ(s.max_acc_m_s2, marg::kPlausibleAccMs2);
+  EXPECT_FLOAT_EQ(s.max_mag_uT, marg::kPlausibleMagUt);
+  marg::Agof f(s);
+  ASSERT_EQ(f.update(level(0)), UpdateStatus::Initialised);
+  marg::MargSample m = level(10000);
+  m.gyr = marg::Vec3(1e6f, 1e6f, 1e6f);
+  EXPECT_EQ(f.update(m), UpdateStatus::BadGyro);
+  EXPECT_EQ(f.counters().gyro_implausible, 1u);
 }
 
 }  // namespace

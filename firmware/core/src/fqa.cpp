@@ -97,9 +97,12 @@ bool Fqa::solve(const Vec3& acc, const Vec3& mag, float singularity_margin_rad, 
   return true;
 }
 
-UpdateStatus Fqa::update(const MargSample& s) {
+UpdateStatus Fqa::update(const MargSample& in) {
   ++counters_.samples;
   diag_ = FqaDiagnostics{};
+  // A channel beyond any chip's output becomes an invalid reading (marg/plausibility.hpp).
+  MargSample s = in;
+  diag_.flags |= screen_implausible(s, settings_.plausible, counters_.implausible);
   const bool acc_ok = usable(s.acc);
   const bool mag_ok = usable(s.mag);
   const bool mag_use = mag_ok && (s.mag_fresh || settings_.use_stale_mag);

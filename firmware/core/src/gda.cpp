@@ -108,9 +108,12 @@ bool Gda::try_initialise(const MargSample& s, bool acc_ok, bool mag_ok) {
   return true;
 }
 
-UpdateStatus Gda::update(const MargSample& s) {
+UpdateStatus Gda::update(const MargSample& in) {
   ++counters_.samples;
   diag_ = GdaDiagnostics{};
+  // A channel beyond any chip's output becomes an invalid reading (marg/plausibility.hpp).
+  MargSample s = in;
+  diag_.flags |= screen_implausible(s, settings_.plausible, counters_.implausible);
 
   const bool acc_ok = usable(s.acc);
   const bool mag_ok = usable(s.mag);

@@ -154,9 +154,12 @@ bool Kf::fuse_mag(const Vec3& mag) {
   return true;
 }
 
-UpdateStatus Kf::update(const MargSample& s) {
+UpdateStatus Kf::update(const MargSample& in) {
   ++counters_.samples;
   diag_ = KfDiagnostics{};
+  // A channel beyond any chip's output becomes an invalid reading (marg/plausibility.hpp).
+  MargSample s = in;
+  diag_.flags |= screen_implausible(s, settings_.plausible, counters_.implausible);
   const bool acc_ok = usable(s.acc);
   const bool mag_ok = usable(s.mag);
   if (!acc_ok) diag_.flags |= flag::kAccInvalid | flag::kAccRejected;

@@ -9,6 +9,7 @@
 
 #include "marg/conventions.hpp"
 #include "marg/mag_offset.hpp"
+#include "marg/plausibility.hpp"
 #include "marg/sample.hpp"
 
 namespace marg {
@@ -87,10 +88,11 @@ struct AgofSettings {
   /// detector, bias, field reference): an implausible gyro skips the sample (BadGyro), an
   /// implausible accelerometer or magnetometer is rejected as invalid. Flagged kImplausible
   /// and counted per channel. Where a range (full scale) is set, the bound is at most 1.25×
-  /// it (room for calibration gains). ≤ 0 = no bound.
-  float max_gyro_rad_s = 75.0f;
-  float max_acc_m_s2 = 400.0f;
-  float max_mag_uT = 5000.0f;
+  /// it (room for calibration gains). ≤ 0 = no bound. The same bounds and rule as the
+  /// baselines' gate (marg/plausibility.hpp).
+  float max_gyro_rad_s = kPlausibleGyroRadS;
+  float max_acc_m_s2 = kPlausibleAccMs2;
+  float max_mag_uT = kPlausibleMagUt;
 
   /// Fast re-convergence (extension): when the predicted gravity and the (low-passed)
   /// accelerometer, or the predicted and the measured (gated-in) field's heading, disagree by
@@ -205,14 +207,6 @@ struct AgofCounters {
   std::uint32_t recoveries = 0;        ///< start-up phase re-entered after a disagreement
   std::uint32_t imu_only = 0;          ///< updates without a field reference in use (kImuOnly)
 };
-
-/// The plausibility limit of one channel (AgofSettings::max_*): the bound, at most 1.25× a
-/// known full scale; ≤ 0 = none. Shared with to_fixed() so both cores draw the same line.
-[[nodiscard]] inline float plausible_limit(float range, float bound) {
-  const float r = range > 0.0f ? 1.25f * range : 0.0f;
-  if (bound <= 0.0f) return r;
-  return (r > 0.0f && r < bound) ? r : bound;
-}
 
 class Agof {
  public:

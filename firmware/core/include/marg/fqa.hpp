@@ -24,6 +24,7 @@
 #include <cstdint>
 
 #include "marg/conventions.hpp"
+#include "marg/plausibility.hpp"
 #include "marg/sample.hpp"
 
 namespace marg {
@@ -35,6 +36,9 @@ struct FqaSettings {
   /// so the last value is as good as the orientation it gave the sample before).
   bool use_stale_mag = true;
   float max_dt_s = 0.1f;  ///< Δt checks as in every core (FQA itself does not integrate)
+  /// Plausibility bounds per axis, the AGOF core's (marg/plausibility.hpp): a channel beyond
+  /// them is screened out before anything else (counted in counters().implausible).
+  PlausibleBounds plausible{};
 
   /// Yun et al. 2008 as published (the only parameter is the singularity margin, which the
   /// paper leaves open).
@@ -54,6 +58,7 @@ struct FqaCounters {
   std::uint32_t bad_time = 0;
   std::uint32_t held = 0;          ///< acc or mag unusable: previous orientation kept
   std::uint32_t offset_frame = 0;  ///< solved in the offset frame
+  ImplausibleCounters implausible{};  ///< channels beyond PlausibleBounds (flag kImplausible)
 };
 
 class Fqa {

@@ -22,6 +22,7 @@
 #include <cstdint>
 
 #include "marg/conventions.hpp"
+#include "marg/plausibility.hpp"
 #include "marg/sample.hpp"
 
 namespace marg {
@@ -54,6 +55,9 @@ struct GdaSettings {
   bool use_stale_mag = false;
   float max_dt_s = 0.1f;          ///< a larger Δt is not integrated (the clock is re-anchored)
   float max_bias_rad_s = 0.2f;    ///< the bias estimate is clamped to this per axis
+  /// Plausibility bounds per axis, the AGOF core's (marg/plausibility.hpp): a channel beyond
+  /// them is screened out before anything else (counted in counters().implausible).
+  PlausibleBounds plausible{};
 
   /// The ICORR 2011 paper's filter: unit field reference, bias compensation, gains from the
   /// paper's formulas β = √(3/4)·ω̃_β, ζ = √(3/4)·ω̃_ζ with the gyro error figures of
@@ -80,6 +84,7 @@ struct GdaCounters {
   std::uint32_t bad_gyro = 0;
   std::uint32_t acc_rejected = 0;
   std::uint32_t mag_rejected = 0;
+  ImplausibleCounters implausible{};  ///< channels beyond PlausibleBounds (flag kImplausible)
 };
 
 class Gda {

@@ -37,6 +37,7 @@
 #include <cstdint>
 
 #include "marg/conventions.hpp"
+#include "marg/plausibility.hpp"
 #include "marg/sample.hpp"
 
 namespace marg {
@@ -62,6 +63,9 @@ struct KfSettings {
   bool use_stale_mag = false;     ///< fuse a magnetometer value that was not refreshed
   float max_dt_s = 0.1f;          ///< a larger Δt is not integrated (the clock is re-anchored)
   float max_bias_rad_s = 0.2f;    ///< the bias estimate is clamped to this per axis
+  /// Plausibility bounds per axis, the AGOF core's (marg/plausibility.hpp): a channel beyond
+  /// them is screened out before anything else (counted in counters().implausible).
+  PlausibleBounds plausible{};
 
   /// The defaults above (effective measurement noise for human motion).
   [[nodiscard]] static KfSettings typical_mems();
@@ -87,6 +91,7 @@ struct KfCounters {
   std::uint32_t acc_rejected = 0;
   std::uint32_t mag_rejected = 0;
   std::uint32_t solve_failed = 0;
+  ImplausibleCounters implausible{};  ///< channels beyond PlausibleBounds (flag kImplausible)
 };
 
 class Kf {
