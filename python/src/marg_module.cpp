@@ -189,9 +189,9 @@ py::class_<S> bind_settings(py::module_& m, const char* type, const Table<S>& ta
 
 // A field added to a settings struct must be added to its table here (the sizes catch it).
 static_assert(sizeof(marg::AgofSettings) == 164, "AgofSettings changed: update agof_table() in python/src/marg_module.cpp");
-static_assert(sizeof(marg::GdaSettings) == 20, "GdaSettings changed: update gda_table() in python/src/marg_module.cpp");
-static_assert(sizeof(marg::KfSettings) == 48, "KfSettings changed: update kf_table() in python/src/marg_module.cpp");
-static_assert(sizeof(marg::FqaSettings) == 12, "FqaSettings changed: update fqa_table() in python/src/marg_module.cpp");
+static_assert(sizeof(marg::GdaSettings) == 32, "GdaSettings changed: update gda_table() in python/src/marg_module.cpp");
+static_assert(sizeof(marg::KfSettings) == 60, "KfSettings changed: update kf_table() in python/src/marg_module.cpp");
+static_assert(sizeof(marg::FqaSettings) == 24, "FqaSettings changed: update fqa_table() in python/src/marg_module.cpp");
 
 const Table<marg::AgofSettings>& agof_table() {
   using S = marg::AgofSettings;
@@ -265,6 +265,9 @@ const Table<marg::GdaSettings>& gda_table() {
           flag<S>("use_stale_mag", &S::use_stale_mag),
           real<S>("max_dt_s", &S::max_dt_s, Rule::Positive),
           real<S>("max_bias_rad_s", &S::max_bias_rad_s, Rule::NonNegative),
+          real<S>("max_gyro_rad_s", &S::max_gyro_rad_s, Rule::NonNegative),
+          real<S>("max_acc_m_s2", &S::max_acc_m_s2, Rule::NonNegative),
+          real<S>("max_mag_uT", &S::max_mag_uT, Rule::NonNegative),
       },
       {
           Choice<S>{"field",
@@ -306,6 +309,9 @@ const Table<marg::KfSettings>& kf_table() {
           flag<S>("use_stale_mag", &S::use_stale_mag),
           real<S>("max_dt_s", &S::max_dt_s, R::Positive),
           real<S>("max_bias_rad_s", &S::max_bias_rad_s, R::NonNegative),
+          real<S>("max_gyro_rad_s", &S::max_gyro_rad_s, R::NonNegative),
+          real<S>("max_acc_m_s2", &S::max_acc_m_s2, R::NonNegative),
+          real<S>("max_mag_uT", &S::max_mag_uT, R::NonNegative),
       },
       {}};
   return t;
@@ -318,6 +324,9 @@ const Table<marg::FqaSettings>& fqa_table() {
           real<S>("singularity_margin_rad", &S::singularity_margin_rad, Rule::NonNegative),
           flag<S>("use_stale_mag", &S::use_stale_mag),
           real<S>("max_dt_s", &S::max_dt_s, Rule::Positive),
+          real<S>("max_gyro_rad_s", &S::max_gyro_rad_s, Rule::NonNegative),
+          real<S>("max_acc_m_s2", &S::max_acc_m_s2, Rule::NonNegative),
+          real<S>("max_mag_uT", &S::max_mag_uT, Rule::NonNegative),
       },
       {}};
   return t;

@@ -196,10 +196,10 @@ double screened_run(std::decay_t<decltype(std::declval<F&>().settings())> st,
     const UpdateStatus st_k = f.update(s);
     if (k == 500) gyro_used = st_k == UpdateStatus::Ok;
     if (k == 500 || k == 600 || k == 700) {
-      if (st.plausible.gyro_rad_s > 0.0f) { EXPECT_TRUE(f.diagnostics().flags & marg::flag::kImplausible) << k; }
+      if (st.max_gyro_rad_s > 0.0f) { EXPECT_TRUE(f.diagnostics().flags & marg::flag::kImplausible) << k; }
     }
-    if (k == 600 && st.plausible.acc_m_s2 > 0.0f) { EXPECT_TRUE(f.diagnostics().flags & marg::flag::kAccInvalid); }
-    if (k == 700 && st.plausible.mag_uT > 0.0f) { EXPECT_TRUE(f.diagnostics().flags & marg::flag::kMagInvalid); }
+    if (k == 600 && st.max_acc_m_s2 > 0.0f) { EXPECT_TRUE(f.diagnostics().flags & marg::flag::kAccInvalid); }
+    if (k == 700 && st.max_mag_uT > 0.0f) { EXPECT_TRUE(f.diagnostics().flags & marg::flag::kMagInvalid); }
     EXPECT_TRUE(f.orientation().allFinite()) << k;
   }
   if (out) *out = f;
@@ -210,9 +210,9 @@ double screened_run(std::decay_t<decltype(std::declval<F&>().settings())> st,
 template <class F>
 void check_gate(bool integrates_gyro) {
   auto st = F().settings();
-  EXPECT_FLOAT_EQ(st.plausible.gyro_rad_s, marg::AgofSettings::product_default().max_gyro_rad_s);
-  EXPECT_FLOAT_EQ(st.plausible.acc_m_s2, marg::AgofSettings::product_default().max_acc_m_s2);
-  EXPECT_FLOAT_EQ(st.plausible.mag_uT, marg::AgofSettings::product_default().max_mag_uT);
+  EXPECT_FLOAT_EQ(st.max_gyro_rad_s, marg::AgofSettings::product_default().max_gyro_rad_s);
+  EXPECT_FLOAT_EQ(st.max_acc_m_s2, marg::AgofSettings::product_default().max_acc_m_s2);
+  EXPECT_FLOAT_EQ(st.max_mag_uT, marg::AgofSettings::product_default().max_mag_uT);
   bool gyro_used = true;
   F f(st);
   EXPECT_LT(screened_run<F>(st, gyro_used, &f), 0.5);
@@ -221,7 +221,7 @@ void check_gate(bool integrates_gyro) {
   EXPECT_EQ(f.counters().implausible.acc, 1u);
   EXPECT_EQ(f.counters().implausible.mag, 1u);
   if (integrates_gyro) {
-    st.plausible = marg::PlausibleBounds{0.0f, 0.0f, 0.0f};
+    st.max_gyro_rad_s = st.max_acc_m_s2 = st.max_mag_uT = 0.0f;
     EXPECT_GT(screened_run<F>(st, gyro_used), 5.0);  // the gate is what keeps it out
     EXPECT_TRUE(gyro_used);
   }

@@ -37,8 +37,10 @@ struct FqaSettings {
   bool use_stale_mag = true;
   float max_dt_s = 0.1f;  ///< Δt checks as in every core (FQA itself does not integrate)
   /// Plausibility bounds per axis, the AGOF core's (marg/plausibility.hpp): a channel beyond
-  /// them is screened out before anything else (counted in counters().implausible).
-  PlausibleBounds plausible{};
+  /// them is screened out before anything else (counted in counters().implausible); ≤ 0 = none.
+  float max_gyro_rad_s = kPlausibleGyroRadS;
+  float max_acc_m_s2 = kPlausibleAccMs2;
+  float max_mag_uT = kPlausibleMagUt;
 
   /// Yun et al. 2008 as published (the only parameter is the singularity margin, which the
   /// paper leaves open).

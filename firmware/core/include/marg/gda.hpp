@@ -56,8 +56,10 @@ struct GdaSettings {
   float max_dt_s = 0.1f;          ///< a larger Δt is not integrated (the clock is re-anchored)
   float max_bias_rad_s = 0.2f;    ///< the bias estimate is clamped to this per axis
   /// Plausibility bounds per axis, the AGOF core's (marg/plausibility.hpp): a channel beyond
-  /// them is screened out before anything else (counted in counters().implausible).
-  PlausibleBounds plausible{};
+  /// them is screened out before anything else (counted in counters().implausible); ≤ 0 = none.
+  float max_gyro_rad_s = kPlausibleGyroRadS;
+  float max_acc_m_s2 = kPlausibleAccMs2;
+  float max_mag_uT = kPlausibleMagUt;
 
   /// The ICORR 2011 paper's filter: unit field reference, bias compensation, gains from the
   /// paper's formulas β = √(3/4)·ω̃_β, ζ = √(3/4)·ω̃_ζ with the gyro error figures of

@@ -64,8 +64,10 @@ struct KfSettings {
   float max_dt_s = 0.1f;          ///< a larger Δt is not integrated (the clock is re-anchored)
   float max_bias_rad_s = 0.2f;    ///< the bias estimate is clamped to this per axis
   /// Plausibility bounds per axis, the AGOF core's (marg/plausibility.hpp): a channel beyond
-  /// them is screened out before anything else (counted in counters().implausible).
-  PlausibleBounds plausible{};
+  /// them is screened out before anything else (counted in counters().implausible); ≤ 0 = none.
+  float max_gyro_rad_s = kPlausibleGyroRadS;
+  float max_acc_m_s2 = kPlausibleAccMs2;
+  float max_mag_uT = kPlausibleMagUt;
 
   /// The defaults above (effective measurement noise for human motion).
   [[nodiscard]] static KfSettings typical_mems();

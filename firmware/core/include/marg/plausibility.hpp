@@ -30,13 +30,6 @@ inline constexpr float kPlausibleMagUt = 5000.0f;
   return limit > 0.0f && v.cwiseAbs().maxCoeff() > limit;
 }
 
-/// Bounds per axis for the baselines (no full scale known: the bound alone); ≤ 0 = no bound.
-struct PlausibleBounds {
-  float gyro_rad_s = kPlausibleGyroRadS;
-  float acc_m_s2 = kPlausibleAccMs2;
-  float mag_uT = kPlausibleMagUt;
-};
-
 /// Samples whose channel was beyond its bound, per channel.
 struct ImplausibleCounters {
   std::uint32_t gyro = 0;
@@ -44,11 +37,12 @@ struct ImplausibleCounters {
   std::uint32_t mag = 0;
 };
 
-/// Replaces each channel of s beyond its bound by NaN, which every core already treats as an
-/// invalid reading (a gyro: the sample is skipped, BadGyro; an accelerometer or magnetometer:
-/// rejected as invalid), counts it, and returns flag::kImplausible if any channel was.
-[[nodiscard]] inline std::uint16_t screen_implausible(MargSample& s, const PlausibleBounds& b,
-                                                      ImplausibleCounters& c) {
+/// Replaces each channel of s beyond its bound (per axis; ≤ 0 = no bound; no full scale known,
+/// so the bound alone) by NaN, which every core already treats as an invalid reading (a gyro:
+/// the sample is skipped, BadGyro; an accelerometer or magnetometer: rejected as invalid),
+/// counts it, and returns flag::kImplausible if any channel was.
+[[nodiscard]] inline std::uint16_t screen_implausible(MargSample& s, float max_gyro_rad_s, float max_acc_m_s2,
+                                                      float max_mag_uT, ImplausibleCounters& c) {
   constexpr float kNaN = __builtin_nanf("");
   std::uint16_t flags = 0;
   const auto screen = [&](Vec3& v, float bound, std::uint32_t& n) {
@@ -58,9 +52,9 @@ struct ImplausibleCounters {
       flags = flag::kImplausible;
     }
   };
-  screen(s.gyr, b.gyro_rad_s, c.gyro);
-  screen(s.acc, b.acc_m_s2, c.acc);
-  screen(s.mag, b.mag_uT, c.mag);
+  screen(s.gyr, max_gyro_rad_s, c.gyro);
+  screen(s.acc, max_acc_m_s2, c.acc);
+  screen(s.mag, max_mag_uT, c.mag);
   return flags;
 }
 
