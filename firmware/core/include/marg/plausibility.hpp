@@ -1,12 +1,14 @@
 // The plausibility gate every core shares: a reading beyond what any chip could report is
 // not a measurement, so it never reaches a filter's state. AGOF applies it inside its update
-// (AgofSettings::max_*); the baselines (GDA, FQA, KF) screen each sample with
-// screen_implausible() before anything else, with the same bounds and the same outcome.
+// (AgofSettings::max_*, float_bits comparisons); the baselines (GDA, FQA, KF) screen each
+// sample with screen_implausible() before anything else: the same bounds, the same
+// comparison, the same outcome.
 #pragma once
 
 #include <cstdint>
 
 #include "marg/conventions.hpp"
+#include "marg/float_bits.hpp"
 #include "marg/sample.hpp"
 
 namespace marg {
@@ -25,11 +27,6 @@ inline constexpr float kPlausibleMagUt = 5000.0f;
   return (r > 0.0f && r < bound) ? r : bound;
 }
 
-/// True when some component of v is beyond limit (limit ≤ 0: never).
-[[nodiscard]] inline bool beyond_limit(const Vec3& v, float limit) {
-  return limit > 0.0f && v.cwiseAbs().maxCoeff() > limit;
-}
-
 /// Samples whose channel was beyond its bound, per channel.
 struct ImplausibleCounters {
   std::uint32_t gyro = 0;
@@ -46,7 +43,9 @@ struct ImplausibleCounters {
   constexpr float kNaN = __builtin_nanf("");
   std::uint16_t flags = 0;
   const auto screen = [&](Vec3& v, float bound, std::uint32_t& n) {
-    if (v.allFinite() && beyond_limit(v, plausible_limit(0.0f, bound))) {
+    // The AGOF core's own test (agof.cpp): finite, and the largest |v_i| above the limit.
+    const std::uint32_t m = float_bits::max_abs_bits(v);
+    if (m < float_bits::kInf && m > float_bits::limit_bits(plausible_limit(0.0f, bound))) {
       v = Vec3::Constant(kNaN);
       ++n;
       flags = flag::kImplausible;
