@@ -235,6 +235,39 @@ TEST(MagFit, TheFitInSlicesEqualsTheOneShotFitBitForBit) {
   }
 }
 
+// The accumulator's re-centring (a sphere fit over the held points, then the points re-binned
+// about the new centre) runs in slices of kRecentreItemsPerSample items over the samples after
+// the one that starts it, so no add() call does the whole of it: each re-centring ends within
+// (80 points + the solve + 2 look-ups per held point) / items samples, they keep coming while
+// points are added, and the running centre ends at the hard iron (the sphere fit's centre).
+TEST(MagFit, TheReCentringRunsInSlicesOverTheNextSamples) {
+  const Errors e = issue_errors();
+  calib::MagCalibrator cal;
+  std::mt19937 rng(12);
+  int started = 0, run = 0, longest = 0;
+  for (int k = 0; k < 3000; ++k) {
+    const Rot r = random_rot(rng);
+    const calib::V3 a = r.to_sensor(kGravity);
+    const bool before = cal.recentring();
+    cal.add(distort(r.to_sensor(kField), e), &a);
+    if (cal.recentring()) {
+      if (!before) ++started;
+      ++run;
+      longest = run > longest ? run : longest;
+    } else {
+      run = 0;
+    }
+  }
+  const int bound = static_cast<int>((calib::SphereBins::kBins + calib::MagCalibrator::kRecentreSolveItems +
+                                      2 * calib::SphereBins::kBins) / calib::MagCalibrator::kRecentreItemsPerSample);
+  EXPECT_GE(started, 5);
+  EXPECT_GT(longest, 1) << "a re-centring spans samples";
+  EXPECT_LE(longest, bound);
+  // (the centre is the last solved sphere's, a re-binning under way or not)
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(cal.running_centre()[i], e.b[i], 1.0) << "axis " << i;
+  EXPECT_GT(cal.coverage(), 0.9f);
+}
+
 // SphereBins::cap() is a table (the trigonometry of 480 bin centres was most of a coverage
 // check on an M0): it must hold what the centres give, and each cap must be a real one.
 TEST(SphereBins, CapTableIsTheCentresWithin45Degrees) {

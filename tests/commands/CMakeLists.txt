@@ -34,4 +34,10 @@ if(MARG_ARM_CXX AND MARG_QEMU_ARM AND NOT MARG_SANITIZE)
   set_tests_properties(commands_qemu_uart_rx PROPERTIES LABELS "commands;qemu" TIMEOUT 180
     FIXTURES_REQUIRED "qemu_images;qemu_data"
     ENVIRONMENT "MARG_ARM_BUILD_DIR=${_arm_dir};MARG_QEMU_WORK=${CMAKE_BINARY_DIR}/tests/qemu/work")
+  # `cal mag` on the micro:bit image (the M0): a tumble on a magnetometer with hard and soft
+  # iron, fitted on the node in slices; a half tumble refused (qemu_commands.sh mag).
+  add_test(NAME commands_qemu_microbit_cal_mag COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/qemu_commands.sh mag)
+  set_tests_properties(commands_qemu_microbit_cal_mag PROPERTIES LABELS "commands;calib;qemu" TIMEOUT 180
+    FIXTURES_REQUIRED "qemu_images;qemu_data"
+    ENVIRONMENT "MARG_ARM_BUILD_DIR=${_arm_dir};MARG_QEMU_WORK=${CMAKE_BINARY_DIR}/tests/qemu/work/mag;MARG_SCENARIO=$<TARGET_FILE:marg-scenario>;MARG_QEMU_REF=$<TARGET_FILE:marg-qemu-ref>")
 endif()

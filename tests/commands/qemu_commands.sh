@@ -6,7 +6,14 @@
 #   run 1, fresh storage: `info` (cal=none), `cal gyro 1`, `cal store`, `reboot` (the node built
 #          anew in place on the same storage) and `info` (cal=stored), `counters`;
 #   run 2, the file run 1 wrote: `info` must report the stored calibration, `counters`;
-#   run 3, the micro:bit image (nRF51 UART RX): `info`, `cal mag start` refused, `counters`.
+#   run 3, the micro:bit image (nRF51 UART RX): `info`, `cal mag start`, `cal mag status`,
+#          `counters`.
+# `qemu_commands.sh mag` instead runs the magnetometer calibration on the micro:bit image (the
+# M0, 16 KiB of RAM): a full-sphere tumble on a magnetometer with the hard and soft iron of
+# e2e_calibration.sh (applied to the recording's field before the chip model quantises it),
+# `cal mag start`, `cal mag status`, `cal mag stop`: the reply must be ok with the hard iron
+# within 0.5 uT of (25, -40, 15) and the soft iron within 1 %; and a half tumble (the board's x
+# axis never along the field) must be refused naming -x and +x.
 # The commands are text lines on QEMU's serial input (-serial stdio, stdin from a file), ended
 # by an EOT byte; the image's --await-downlink holds the replay until the EOT has arrived (QEMU
 # delivers serial input at its own pace, not the guest's), so every command waits in the ring
@@ -35,25 +42,98 @@ run() {  # run N [MACHINE IMAGE STORAGE]
   done
   fail "run $1: no input in 8 attempts"
 }
-attempt() {  # attempt N [MACHINE IMAGE STORAGE]: stdin $W/in$N.txt → $W/out$N.bin, $W/replies$N.txt, $W/summary$N.txt
+attempt() {  # attempt N [MACHINE IMAGE STORAGE REC EXTRA]: stdin $W/in$N.txt → $W/out$N.bin, $W/replies$N.txt, $W/summary$N.txt
   # A workaround of a QEMU 7.2 quirk, not part of what is tested: on an idle host QEMU read no
   # serial input, with one core kept busy it did (the counts are in commit 7961f04's message).
   # So a bounded busy loop runs beside each attempt and is stopped after it.
   timeout 60 sh -c 'while :; do :; done' &
   local busy=$!
   timeout 120 qemu-system-arm -M "${2:-mps2-an386}" -display none -monitor none -serial stdio -icount shift=0 \
-    -semihosting-config "enable=on,target=native,arg=marg,arg=node,arg=$MARG_QEMU_WORK/rec_3s.bin,arg=--storage,arg=$W/${4:-storage.bin},arg=--await-downlink" \
+    -semihosting-config "enable=on,target=native,arg=marg,arg=node,arg=${5:-$MARG_QEMU_WORK/rec_3s.bin},arg=--storage,arg=$W/${4:-storage.bin},arg=--await-downlink${6:-}" \
     -kernel "$MARG_ARM_BUILD_DIR/${3:-marg-an386}.elf" < "$W/in$1.txt" > "$W/out$1.bin" 2> "$W/err$1.txt" \
     || { rc=$?; kill "$busy" 2>/dev/null; fail "run $1: qemu exit status $rc: $(head -3 "$W/err$1.txt")"; }
   kill "$busy" 2>/dev/null; wait "$busy" 2>/dev/null || true
   tr '\0' '\n' < "$W/out$1.bin" | grep -a -E '^(ok|nack) ' > "$W/replies$1.txt" || true
-  grep -a -E '^node: ' "$W/err$1.txt" > "$W/summary$1.txt" || true  # semihosting writes to stderr
+  grep -a -E '^node(-fit)?: ' "$W/err$1.txt" > "$W/summary$1.txt" || true  # semihosting writes to stderr
   echo "--- run $1" >&2
   cat "$W/replies$1.txt" "$W/summary$1.txt" >&2
   grep -Eq ' downlink_timeouts=1 ' "$W/summary$1.txt" && return 0
   grep -Eq ' rx_overflows=0 .*downlink_timeouts=0 ' "$W/summary$1.txt" || fail "run $1: semihosting summary"
 }
 line() { sed -n "${2}p" "$W/replies$1.txt"; }
+
+if [ "${1:-commands}" = mag ]; then
+  : "${MARG_SCENARIO:?}" "${MARG_QEMU_REF:?}"
+  # Tumbles (marg-scenario specs, 208 Hz): the full one turns about x, stepping the x axis 30
+  # degrees about y, then about z stepping about x (the calibration scenario's tumble at twice
+  # its pace); the half one is its first half. Each ends with a hold while the fit runs in
+  # slices after `cal mag stop` (on the M0 that takes about 4 s of node time).
+  tumble() {  # tumble FILE TURNS_X TURNS_Z
+    printf 'description tumble for cal mag on the micro:bit\nstart 0 0 0\nhold 1\n'
+    for i in $(seq "$2"); do printf 'turn 1.5 x 360\nturn 0.5 y 30\n'; done
+    for i in $(seq "$3"); do printf 'turn 1.5 z 360\nturn 0.5 x 30\n'; done
+    printf 'hold 8\n'
+  } 
+  # u = A m + b: the soft and hard iron of e2e_calibration.sh's --chip-error, on the field.
+  distort() {  # distort IN.csv.gz OUT.csv
+    python3 - "$1" "$2" <<'PY'
+import gzip, sys
+A = [[1.08, 0.05, -0.04], [0.05, 0.92, 0.03], [-0.04, 0.03, 1.05]]
+b = [25.0, -40.0, 15.0]
+with gzip.open(sys.argv[1], "rt") as f, open(sys.argv[2], "w") as o:
+    cols = None
+    for line in f:
+        if line.startswith("#"):
+            o.write(line)
+            continue
+        if cols is None:
+            cols = line.rstrip("\n").split(",")
+            mi = [cols.index("mag_%s[uT]" % a) for a in "xyz"]
+            o.write(line)
+            continue
+        v = line.rstrip("\n").split(",")
+        m = [float(v[i]) for i in mi]
+        for r in range(3):
+            v[mi[r]] = "%.6f" % (sum(A[r][c] * m[c] for c in range(3)) + b[r])
+        o.write(",".join(v) + "\n")
+PY
+  }
+  for k in full half; do
+    if [ $k = full ]; then tumble "$W/$k.spec" 6 5; else tumble "$W/$k.spec" 6 0; fi
+    "$MARG_SCENARIO" --spec "$W/$k.spec" --seed 1 --errors off --out "$W/$k.csv.gz" 2>>"$W/scenario.err"
+    distort "$W/$k.csv.gz" "$W/$k.csv"
+    "$MARG_QEMU_REF" prepare "$W/$k.csv" "$W/$k.bin" 2>>"$W/scenario.err"
+  done
+  # full: 1 s hold + 11 turns of 2 s = 23 s; stop 0.5 s after the motion ends
+  printf '1 cal mag start\n\0042 cal mag status\n3 cal mag stop\n\004' > "$W/in4.txt"
+  run 4 microbit marg-microbit storage.mb.bin "$W/full.bin" ",arg=--release-at,arg=23.5"
+  [ "$(wc -l < "$W/replies4.txt")" -eq 3 ] || fail "run 4: want 3 replies"
+  [[ "$(line 4 1)" =~ ^ok\ 1\ cal\ mag\ start ]] || fail "microbit cal mag start: $(line 4 1)"
+  [[ "$(line 4 2)" =~ ^ok\ 2\ cal\ mag\ status\ .*missing=none\ .*ready=1\ fitting=0 ]] || fail "microbit cal mag status: $(line 4 2)"
+  python3 - "$(line 4 3)" <<'PY' || fail "microbit cal mag stop: $(line 4 3)"
+import re, sys
+r = sys.argv[1]
+m = re.match(r"ok 3 cal mag stop hard_uT=(\S+) soft=(\S+) ", r)
+assert m, r
+h = [float(x) for x in m.group(1).split(",")]
+S = [float(x) for x in m.group(2).split(",")]
+assert all(abs(a - b) <= 0.5 for a, b in zip(h, [25.0, -40.0, 15.0])), h
+# S undoes A up to the field's scale (det S = 1): S A is a multiple of the identity, within 1 %
+A = [[1.08, 0.05, -0.04], [0.05, 0.92, 0.03], [-0.04, 0.03, 1.05]]
+SA = [[sum(S[3 * i + k] * A[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+g = (SA[0][0] + SA[1][1] + SA[2][2]) / 3
+assert all(abs(SA[i][j] / g - (i == j)) <= 0.01 for i in range(3) for j in range(3)), SA
+PY
+  grep -Eq '^node: .* lines=[0-9]+ ' "$W/summary4.txt" || fail "run 4: summary"
+  # half: 1 s hold + 6 turns of 2 s = 13 s
+  printf '1 cal mag start\n\0042 cal mag stop\n\004' > "$W/in5.txt"
+  run 5 microbit marg-microbit storage.mb.bin "$W/half.bin" ",arg=--release-at,arg=13.5"
+  [ "$(wc -l < "$W/replies5.txt")" -eq 2 ] || fail "run 5: want 2 replies"
+  [[ "$(line 5 2)" =~ ^nack\ 2\ failed\ under-covered:\ .*missing\ .*-x ]] && [[ "$(line 5 2)" =~ \+x ]] \
+    || fail "microbit half tumble: $(line 5 2)"
+  echo "PASS ($retries retries): cal mag on the micro:bit image: a tumble's hard and soft iron recovered, a half tumble refused naming -x, +x"
+  exit 0
+fi
 
 printf '1 info\n2 cal gyro 1\n3 cal store\n4 reboot\n5 info\n6 counters\n\004' > "$W/in1.txt"
 run 1
@@ -77,13 +157,14 @@ run 2
 [[ "$(line 2 2)" =~ ^ok\ 2\ counters\ .*nacks=0 ]] || fail "run 2 counters: $(line 2 2)"
 cmp -s "$W/storage.bin" "$W/storage.run1.bin" || fail "run 2 changed the storage file"
 grep -Eq ' reboots=0 ' "$W/summary2.txt" || fail "run 2: reboots"
-# The micro:bit image (nRF51 UART RX): its node refuses `cal mag start` (the fit's stack does not
-# fit beside the node in its 6 KiB; docs/cortexm-bench.md) and goes on answering.
+# The micro:bit image (nRF51 UART RX): `cal mag` runs there too (the tumble and its fit are
+# `qemu_commands.sh mag`); on BROAD's still start it has few points.
 rm -f "$W/storage.mb.bin"
-printf '1 info\n2 cal mag start\n3 counters\n\004' > "$W/in3.txt"
+printf '1 info\n2 cal mag start\n3 cal mag status\n4 counters\n\004' > "$W/in3.txt"
 run 3 microbit marg-microbit storage.mb.bin
-[ "$(wc -l < "$W/replies3.txt")" -eq 3 ] || fail "run 3: want 3 replies"
+[ "$(wc -l < "$W/replies3.txt")" -eq 4 ] || fail "run 3: want 4 replies"
 [[ "$(line 3 1)" =~ ^ok\ 1\ info\ .*core=fixed\ .*cal=none ]] || fail "microbit info: $(line 3 1)"
-[[ "$(line 3 2)" =~ ^nack\ 2\ unavailable\ not\ on\ this\ target ]] || fail "microbit cal mag start: $(line 3 2)"
-[[ "$(line 3 3)" =~ ^ok\ 3\ counters\ .*acks=1\ nacks=1 ]] || fail "microbit counters: $(line 3 3)"
-echo "PASS ($retries retries): info, cal gyro, cal store, then a second QEMU run on the same storage file loads it, through the an386 image's UART RX; the micro:bit's refuses cal mag"
+[[ "$(line 3 2)" =~ ^ok\ 2\ cal\ mag\ start ]] || fail "microbit cal mag start: $(line 3 2)"
+[[ "$(line 3 3)" =~ ^ok\ 3\ cal\ mag\ status\ points=[0-9]+\ .*ready=0\ fitting=0 ]] || fail "microbit cal mag status: $(line 3 3)"
+[[ "$(line 3 4)" =~ ^ok\ 4\ counters\ .*nacks=0 ]] || fail "microbit counters: $(line 3 4)"
+echo "PASS ($retries retries): info, cal gyro, cal store, then a second QEMU run on the same storage file loads it, through the an386 image's UART RX; the micro:bit's answers cal mag"

@@ -141,12 +141,10 @@ void Node::finish_gyro() {
 }
 
 void Node::step_fit() {
-#ifndef MARG_NODE_NO_MAG_FIT
   if (session_ == CalSession::MagFit) {
     calib::MagFitWork& work = cal_work_.mag.work;
     if (cal_work_.mag.cal.fit_step(work, config_.fit_units_per_step)) finish_mag(work.r);
   }
-#endif
   if (session_ == CalSession::AccFit) {
     calib::AccFitWork& work = cal_work_.acc.work;
     if (cal_work_.acc.cal.fit_step(work, config_.fit_units_per_step)) finish_acc(work.r);
@@ -219,12 +217,6 @@ Node::CalOutcome Node::handle_cal(const proto::Command& c, proto::Reply& r, Text
       return defer_reply(CalSession::Gyro, r);  // finish_gyro() answers when the window is complete
     }
     case Op::CalMagStart:
-#ifdef MARG_NODE_NO_MAG_FIT
-      // A target whose stack cannot hold the fit beside the node (firmware/targets/cortexm/
-      // cortexm.cmake): refused up front rather than run into the memory below the stack.
-      nack(r, proto::Reason::Unavailable, "not on this target: the fit needs more stack than it has");
-      return CalOutcome::Answered;
-#endif
       if (!mag_up_) {
         nack(r, proto::Reason::Unavailable, "no magnetometer");
         return CalOutcome::Answered;
@@ -259,15 +251,9 @@ Node::CalOutcome Node::handle_cal(const proto::Command& c, proto::Reply& r, Text
         nack(r, proto::Reason::Busy, "fit running");
         return CalOutcome::Answered;
       }
-#ifdef MARG_NODE_NO_MAG_FIT
-      // not reached: `cal mag start` is refused on such a target, so no session is open
-      nack(r, proto::Reason::Unavailable, "not on this target");
-      return CalOutcome::Answered;
-#else
       // The fit runs a slice per step from now on (step_fit()); finish_mag() answers.
       m.fit_begin(cal_work_.mag.work);
       return defer_reply(CalSession::MagFit, r);
-#endif
     }
     case Op::CalAccStatus:
     case Op::CalAccStop: {

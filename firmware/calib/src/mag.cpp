@@ -175,6 +175,13 @@ void MagCalibrator::reset() {
   sum_n_ = 0;
   o_ = V3{};
   rho_ = 0.0f;
+  rc_stage_ = kIdle;
+  rc_i_ = 0;
+  rc_n_ = 0;
+  rc_c_ = V3{};
+  for (double& x : rc_a_) x = 0.0;
+  for (double& x : rc_b_) x = 0.0;
+  rc_settled_ = BinSet{};
 }
 
 void MagCalibrator::accumulate(const float* m) {
@@ -204,6 +211,10 @@ void MagCalibrator::place(const Point& p) {
     pts_[b] = q;
     bins_.set(b);
     ++new_points_;
+    if (rc_stage_ == kRebin) rc_settled_.set(b);  // binned about the new centre already
+  } else if (rc_stage_ == kRebin && !rc_settled_.has(b)) {
+    // The slot still holds a point binned about the old centre, which the re-binning has yet
+    // to move: the new sample is not stored (it is in the sums), so no held point is lost.
   } else if (q.score < pts_[b].score) {
     pts_[b] = q;
   }
@@ -229,7 +240,10 @@ void MagCalibrator::add(const V3& m, const V3* acc) {
       centre_[i] = 0.5f * (lo_[i] + hi_[i]);
       span2 += (hi_[i] - lo_[i]) * (hi_[i] - lo_[i]);
     }
-    if (span2 < kMinSpan_uT * kMinSpan_uT) return;
+    if (span2 < kMinSpan_uT * kMinSpan_uT) {
+      if (rc_stage_ != kIdle) recentre_step(kRecentreItemsPerSample);
+      return;
+    }
   }
   Point p{};
   for (int i = 0; i < 3; ++i) p.m[i] = m[i];
@@ -247,42 +261,103 @@ void MagCalibrator::add(const V3& m, const V3* acc) {
   // different directions can share a bin (and only the most central point stays); a motion
   // passes each direction once, so what is lost then is not seen again. Re-centring every
   // 4th new point shortens that phase (docs/session-notes/s6-hard.md: the coverage against
-  // the session's start time); every 16th once the centre is fitted.
-  if (new_points_ >= (fitted_centre_ ? 16 : 4)) {
+  // the session's start time); every 16th once the centre is fitted. A re-centring runs in
+  // slices, kRecentreItemsPerSample items per sample, from the sample that starts it.
+  if (rc_stage_ == kIdle && new_points_ >= (fitted_centre_ ? 16 : 4)) {
     new_points_ = 0;
-    recentre();
+    rc_stage_ = kSphereSums;
+    rc_i_ = 0;
+    rc_n_ = 0;
+    rc_c_ = centre_;
+    for (double& x : rc_a_) x = 0.0;
+    for (double& x : rc_b_) x = 0.0;
+  }
+  if (rc_stage_ != kIdle) recentre_step(kRecentreItemsPerSample);
+}
+
+void MagCalibrator::recentre_step(std::uint32_t items) {
+  std::uint32_t done = 0;
+  while (rc_stage_ != kIdle && done < items) {
+    if (rc_stage_ == kSphereSums) {
+      // Sphere fit of the stored points about the centre the re-centring started from:
+      // |x|² = 2 c·x + k, its normal equations (the upper triangle: a symmetric 4×4).
+      if (rc_i_ < kN) {
+        const int i = rc_i_++;
+        if (!bins_.has(i)) continue;
+        const double x[3] = {static_cast<double>(pts_[i].m[0] - rc_c_[0]),
+                             static_cast<double>(pts_[i].m[1] - rc_c_[1]),
+                             static_cast<double>(pts_[i].m[2] - rc_c_[2])};
+        const double rr = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+        const double phi[4] = {2.0 * x[0], 2.0 * x[1], 2.0 * x[2], 1.0};
+        int k = 0;
+        for (int r = 0; r < 4; ++r) {
+          rc_b_[r] += phi[r] * rr;
+          for (int c = r; c < 4; ++c) rc_a_[k++] += phi[r] * phi[c];
+        }
+        ++rc_n_;
+        ++done;
+        continue;
+      }
+      done += kRecentreSolveItems;
+      recentre_solve();
+      continue;
+    }
+    // kRebin: the points re-binned about the new centre (cycle following: each slot settles
+    // once, a collision keeps the more central point), one bin look-up per item.
+    if (rc_i_ >= kN) {
+      rc_stage_ = kIdle;
+      break;
+    }
+    const int i = rc_i_;
+    if (!bins_.has(i) || rc_settled_.has(i)) {
+      ++rc_i_;
+      continue;
+    }
+    Point p = pts_[i];
+    float c = 0.0f;
+    const V3 d = sub(p.m, centre_);
+    const int j = SphereBins::bin(d, &c);
+    p.score = score_byte(c);
+    if (j == i) {
+      pts_[i] = p;
+      rc_settled_.set(i);
+    } else if (!bins_.has(j)) {
+      pts_[j] = p;
+      bins_.set(j);
+      rc_settled_.set(j);
+      bins_.w[i >> 5] &= ~(1u << (i & 31));
+    } else if (rc_settled_.has(j)) {
+      if (p.score < pts_[j].score) pts_[j] = p;
+      bins_.w[i >> 5] &= ~(1u << (i & 31));
+    } else {
+      const Point q = pts_[j];
+      pts_[j] = p;
+      rc_settled_.set(j);
+      pts_[i] = q;
+    }
+    ++done;
   }
 }
 
-void MagCalibrator::recentre() {
-  // Sphere fit of the stored points about the current centre: |x|² = 2 c·x + k.
-  double a[4][4] = {}, b[4] = {};
-  int n = 0;
-  for (int i = 0; i < kN; ++i) {
-    if (!bins_.has(i)) continue;
-    const double x[4] = {static_cast<double>(pts_[i].m[0] - centre_[0]),
-                         static_cast<double>(pts_[i].m[1] - centre_[1]),
-                         static_cast<double>(pts_[i].m[2] - centre_[2]), 1.0};
-    const double rr = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
-    const double phi[4] = {2.0 * x[0], 2.0 * x[1], 2.0 * x[2], 1.0};
-    for (int r = 0; r < 4; ++r) {
-      b[r] += phi[r] * rr;
-      for (int c = 0; c < 4; ++c) a[r][c] += phi[r] * phi[c];
-    }
-    ++n;
+void MagCalibrator::recentre_solve() {
+  rc_stage_ = kIdle;  // unless the sphere is trusted: then the re-binning follows
+  if (rc_n_ < 12) return;
+  double a[4][4], b[4], sol[4];
+  int k = 0;
+  for (int r = 0; r < 4; ++r) {
+    b[r] = rc_b_[r];
+    for (int c = r; c < 4; ++c) a[r][c] = a[c][r] = rc_a_[k++];
   }
-  if (n < 12) return;
-  double sol[4];
   if (!detail::cholesky_solve<4>(a, b, sol)) return;
   const double r2 = sol[3] + sol[0] * sol[0] + sol[1] * sol[1] + sol[2] * sol[2];
   // Trust the sphere only with a plausible radius and its centre inside the box of samples
   // seen (points from a small patch of the sphere can put the centre anywhere).
   if (!(r2 > 0.25 * static_cast<double>(s_.min_field_uT * s_.min_field_uT))) return;
   for (int i = 0; i < 3; ++i) {
-    const double ci = static_cast<double>(centre_[i]) + sol[i];
+    const double ci = static_cast<double>(rc_c_[i]) + sol[i];
     if (ci < static_cast<double>(lo_[i]) || ci > static_cast<double>(hi_[i])) return;
   }
-  for (int i = 0; i < 3; ++i) centre_[i] += static_cast<float>(sol[i]);
+  for (int i = 0; i < 3; ++i) centre_[i] = rc_c_[i] + static_cast<float>(sol[i]);
   fitted_centre_ = true;
   // The sums' origin: set at the first trusted centre; moved (and the sums restarted) only
   // when the centre has moved by more than 10 % of the radius.
@@ -296,35 +371,9 @@ void MagCalibrator::recentre() {
     for (double& x : sb_) x = 0.0;
     sum_n_ = 0;
   }
-  // Re-bin the points about the new centre (cycle following: each slot settles once, a
-  // collision keeps the more central point).
-  BinSet settled;
-  for (int i = 0; i < kN; ++i) {
-    while (bins_.has(i) && !settled.has(i)) {
-      Point p = pts_[i];
-      float c = 0.0f;
-      const V3 d = sub(p.m, centre_);
-      const int j = SphereBins::bin(d, &c);
-      p.score = score_byte(c);
-      if (j == i) {
-        pts_[i] = p;
-        settled.set(i);
-      } else if (!bins_.has(j)) {
-        pts_[j] = p;
-        bins_.set(j);
-        settled.set(j);
-        bins_.w[i >> 5] &= ~(1u << (i & 31));
-      } else if (settled.has(j)) {
-        if (p.score < pts_[j].score) pts_[j] = p;
-        bins_.w[i >> 5] &= ~(1u << (i & 31));
-      } else {
-        const Point q = pts_[j];
-        pts_[j] = p;
-        settled.set(j);
-        pts_[i] = q;
-      }
-    }
-  }
+  rc_stage_ = kRebin;
+  rc_i_ = 0;
+  rc_settled_ = BinSet{};
 }
 
 namespace {

@@ -88,12 +88,6 @@ foreach(cpu m4f m3 m0)
   if(MARG_CM_FIXED AND NOT cpu STREQUAL "m4f")
     target_compile_definitions(marg_cm_fw_${cpu} PUBLIC MARG_NODE_FIXED_CORE)
   endif()
-  # The M0 image (micro:bit, 6 KiB of stack in 16 KiB of RAM) cannot run the magnetometer fit
-  # inside the node's step: measured under QEMU, the step that runs it needs more stack than
-  # that and overran it (docs/cortexm-bench.md). There `cal mag start` is refused (app/node_cal.cpp).
-  if(cpu STREQUAL "m0")
-    target_compile_definitions(marg_cm_fw_${cpu} PUBLIC MARG_NODE_NO_MAG_FIT)
-  endif()
   # A calibration fit runs a slice of this many units per node step (app::NodeConfig::
   # fit_units_per_step): chosen so that a slice plus the node's own step stays within one
   # sample period at 208 Hz (docs/cortexm-bench.md measures the largest step while it runs).

@@ -313,16 +313,12 @@ class Node {
   marg::AgofSettings filter_settings_{};  ///< what start() gave the filter (a new calibration restarts it)
   CalSession session_ = CalSession::None;
   /// One calibration session at a time: its accumulator and its fit's temporaries (the
-  /// normal equations, per-point residuals: here rather than on the stack of the step that
-  /// handles `cal mag stop` / `cal acc stop`) share this space. The largest is the
-  /// magnetometer's; a target without the magnetometer fit (MARG_NODE_NO_MAG_FIT) holds no
-  /// MagFitWork, so there the accelerometer's workspace costs no RAM (it fits beside its
-  /// calibrator within the bins' size). Sizes: docs/cortexm-bench.md.
+  /// normal equations, per-point residuals: here rather than on the stack of the steps that
+  /// run the fit's slices) share this space; the acc and mag sessions never run together, so
+  /// the union is as large as the magnetometer's. Sizes: docs/cortexm-bench.md.
   struct MagSession {
     calib::MagCalibrator cal;
-#ifndef MARG_NODE_NO_MAG_FIT
     calib::MagFitWork work;
-#endif
   };
   struct AccSession {
     calib::AccCalibrator cal;

@@ -136,9 +136,18 @@ class MagCalibrator {
 
   /// One magnetometer sample (µT, already mounting-aligned) and, optionally, the accelerometer
   /// at that instant (m/s²; nullptr when absent) for the dip. Non-finite or absurd (> 2 mT)
-  /// samples are counted and ignored. Bounded work: one bin look-up; every 16th new point (every
-  /// 4th until a sphere fit is trusted) a re-centring over the stored points (80 at most).
+  /// samples are counted and ignored. Bounded work: one bin look-up, the sums' row, and at most
+  /// kRecentreItemsPerSample items of a re-centring. Every 16th new point (every 4th until a
+  /// sphere fit is trusted) starts one: a sphere fit over the stored points (80 at most; an
+  /// item per point, the solve kRecentreSolveItems), then the points re-binned about the new
+  /// centre (an item per bin look-up). It goes on over the next samples; meanwhile a sample
+  /// whose bin still holds a point waiting to move is not stored (it still goes into the
+  /// sums). fit() takes the points as they are held, a re-centring under way or not.
   void add(const V3& m_uT, const V3* acc_m_s2 = nullptr);
+  static constexpr std::uint32_t kRecentreItemsPerSample = 2;
+  static constexpr std::uint32_t kRecentreSolveItems = 2;
+  /// A re-centring is under way (its slices run in the next add() calls).
+  [[nodiscard]] bool recentring() const { return rc_stage_ != kIdle; }
 
   /// Running coverage about the running centre (for progress displays).
   [[nodiscard]] float coverage() const { return bins_.coverage(); }
@@ -182,7 +191,8 @@ class MagCalibrator {
   [[nodiscard]] const Point& point(int b) const { return pts_[b]; }
 
  private:
-  void recentre();
+  void recentre_step(std::uint32_t items);
+  void recentre_solve();
   void accumulate(const float* m);
   void place(const Point& p);
   std::uint32_t fit_item(MagFitWork& w) const;
@@ -202,6 +212,15 @@ class MagCalibrator {
   std::uint32_t sum_n_ = 0;
   V3 o_;
   float rho_ = 0.0f;
+  // the re-centring under way: its stage, next bin, points summed, starting centre, the sphere
+  // fit's normal equations (upper triangle), the slots the re-binning has settled
+  enum : std::uint8_t { kIdle, kSphereSums, kRebin };
+  std::uint8_t rc_stage_ = kIdle;
+  std::uint8_t rc_i_ = 0;
+  std::int16_t rc_n_ = 0;
+  V3 rc_c_;
+  double rc_a_[10] = {}, rc_b_[4] = {};
+  BinSet rc_settled_;
 };
 
 }  // namespace calib

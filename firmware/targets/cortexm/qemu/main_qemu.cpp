@@ -26,6 +26,7 @@
 //   main loop, in wall time) while the guest replays in instruction time, so without the wait
 //   the commands would meet the stream at a random sample, or after its end.
 // Exit status: 0 ok, 2 usage, 3 recording unreadable, 4 node start-up failed, 70+ a fault.
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <new>
@@ -210,11 +211,29 @@ struct CalBenchSet {
   calib::GyroCalibrator gyro;
   calib::AccCalibrator acc;
   calib::MagCalibrator mag;
+  calib::MagFitWork mag_work;  // the fits in slices (the one-shot fits keep theirs on the stack)
+  calib::AccFitWork acc_work;
 };
-/// One static area for what a mode builds in place: the node (node mode) or the calibration
-/// bench's calibrators (calbench mode); the microbit's 16 KiB RAM has no room for both.
-constexpr std::size_t kArenaBytes = sizeof(app::Node) > sizeof(CalBenchSet) ? sizeof(app::Node) : sizeof(CalBenchSet);
-alignas(app::Node) alignas(CalBenchSet) unsigned char g_arena[kArenaBytes];
+/// The cores the direct replay and the benchmark run (one mode per invocation).
+struct CoreSet {
+  marg::Agof agof{marg::AgofSettings::product_default()};
+#if MARG_CM_FIXED
+  marg::AgofFixed fixed{marg::to_fixed(marg::AgofSettings::product_default_fixed())};
+#endif
+  marg::Gda gda{marg::GdaSettings::xio()};
+};
+/// One static area for what a mode builds in place: the node (node mode), the calibration
+/// bench's calibrators (calbench mode) or the cores (float, fixed, bench). Only one mode runs
+/// per invocation, and the microbit's 16 KiB RAM has no room for them side by side (the node
+/// with the magnetometer fit's workspace needs what the cores' statics took).
+constexpr std::size_t kArenaBytes = std::max({sizeof(app::Node), sizeof(CalBenchSet), sizeof(CoreSet)});
+alignas(app::Node) alignas(CalBenchSet) alignas(CoreSet) unsigned char g_arena[kArenaBytes];
+/// The cores in the arena (float, fixed and bench modes: built once, on first use).
+CoreSet& cores() {
+  static CoreSet* set = nullptr;
+  if (set == nullptr) set = new (g_arena) CoreSet();
+  return *set;
+}
 
 /// hal::Storage in RAM, blank (0xFF) like erased flash: sim::MemStorage's target twin.
 class RamStorage final : public hal::Storage {
@@ -549,7 +568,7 @@ int run_node(const char* path, int argc, char** argv) {
 /// invocation; the microbit's 16 KiB RAM has no room for two), rebuilt on the given settings
 /// before each use.
 marg::Agof& float_core(const marg::AgofSettings& settings = marg::AgofSettings::product_default()) {
-  static marg::Agof agof(marg::AgofSettings::product_default());
+  marg::Agof& agof = cores().agof;
   agof = marg::Agof(settings);
   return agof;
 }
@@ -577,7 +596,7 @@ int run_float(const char* path) {
 int run_fixed(const char* path) {
   cortexm::BinFile file;
   if (!file.open(path)) return 3;
-  static marg::AgofFixed core(marg::to_fixed(marg::AgofSettings::product_default_fixed()));
+  marg::AgofFixed& core = cores().fixed;
   hal::cm::board::UartSink sink;
   cortexm::rec::Row r;
   std::uint32_t i = 0;
@@ -705,14 +724,14 @@ int run_bench(const char* path, std::uint32_t n) {
                                     [](const cortexm::rec::Row& r) { return cortexm::to_sample(r); }, n);
   report(sink, "agof-float-no-mag-offset", rn, empty);
 #if MARG_CM_FIXED
-  static marg::AgofFixed fixed(marg::to_fixed(marg::AgofSettings::product_default_fixed()));
+  marg::AgofFixed& fixed = cores().fixed;
   const BenchResult rq = bench_core(
       path, fixed, [](const cortexm::rec::Row& r) { return marg::to_fixed(cortexm::to_sample(r)); }, n);
   report(sink, "agof-fixed", rq, empty);
 #endif
   // The in-run baseline: Madgwick's MARG gradient-descent filter as x-io's MadgwickAHRS.c runs
   // it (marg::Gda, GdaSettings::xio()), the same rows through the same harness.
-  static marg::Gda gda(marg::GdaSettings::xio());
+  marg::Gda& gda = cores().gda;
   const BenchResult rg = bench_core(path, gda, [](const cortexm::rec::Row& r) { return cortexm::to_sample(r); }, n);
   report(sink, "gda-xio", rg, empty);
   char buf[120];
@@ -752,6 +771,27 @@ void calbench_line(hal::cm::board::UartSink& sink, const char* what, const CallS
   w.u64(c.calls > 0 ? (insn + c.calls / 2) / c.calls : 0);
   w.ch(',');
   w.u64(hal::cm::cycles::icount_instructions(c.max));
+  w.ch('\n');
+  (void)sink.write(hal::ConstBytes(reinterpret_cast<const std::uint8_t*>(buf), w.size()));
+}
+
+/// A fit run in slices of the node's budget: calls, mean and largest, the stage of the largest.
+void calslice_line(hal::cm::board::UartSink& sink, const char* what, const CallStats& c, std::uint8_t stage) {
+  char buf[160];
+  LineWriter w(buf, sizeof buf);
+  w.str("calslice,");
+  w.str(hal::cm::board::name());
+  w.ch(',');
+  w.str(what);
+  w.ch(',');
+  w.u64(c.calls);
+  w.ch(',');
+  const std::uint64_t insn = hal::cm::cycles::icount_instructions(c.sum);
+  w.u64(c.calls > 0 ? (insn + c.calls / 2) / c.calls : 0);
+  w.ch(',');
+  w.u64(hal::cm::cycles::icount_instructions(c.max));
+  w.ch(',');
+  w.u64(stage);
   w.ch('\n');
   (void)sink.write(hal::ConstBytes(reinterpret_cast<const std::uint8_t*>(buf), w.size()));
 }
@@ -886,6 +926,36 @@ int run_calbench(const char* path) {
     }
     calfit_line(sink, "mag-fit", b - a - empty, used > base ? used - base : 0, w.c_str(), sizeof f);
   }
+  // The fits in slices, as the node runs them (fit_step with the node's budget per call):
+  // instructions of each call, mean and largest, and the stage the largest one ran.
+  {
+    calib::MagFitWork& mw = set->mag_work;
+    mag.fit_begin(mw);
+    CallStats st;
+    std::uint8_t at = 0;
+    for (bool done = false; !done;) {
+      const std::uint8_t stage = mw.stage;
+      const std::uint64_t a = hal::cm::cycles::ticks();
+      done = mag.fit_step(mw, MARG_NODE_FIT_UNITS);
+      const std::uint64_t t = hal::cm::cycles::ticks() - a;
+      if (t > st.max + empty) at = stage;
+      st.add(t, empty);
+    }
+    calslice_line(sink, "mag-fit-slices", st, at);
+    calib::AccFitWork& aw = set->acc_work;
+    acc.fit_begin(aw);
+    CallStats sa2;
+    at = 0;
+    for (bool done = false; !done;) {
+      const std::uint8_t stage = aw.stage;
+      const std::uint64_t a = hal::cm::cycles::ticks();
+      done = acc.fit_step(aw, MARG_NODE_FIT_UNITS);
+      const std::uint64_t t = hal::cm::cycles::ticks() - a;
+      if (t > sa2.max + empty) at = stage;
+      sa2.add(t, empty);
+    }
+    calslice_line(sink, "acc-fit-slices", sa2, at);
+  }
   char buf[200];
   LineWriter w(buf, sizeof buf);
   w.str("calsize,");
@@ -894,8 +964,12 @@ int run_calbench(const char* path) {
   w.u64(sizeof(calib::GyroCalibrator));
   w.str(",acc=");
   w.u64(sizeof(calib::AccCalibrator));
+  w.str(",acc_work=");
+  w.u64(sizeof(calib::AccFitWork));
   w.str(",mag=");
   w.u64(sizeof(calib::MagCalibrator));
+  w.str(",mag_work=");
+  w.u64(sizeof(calib::MagFitWork));
   w.str(",node=");
   w.u64(sizeof(app::Node));
   w.str(",stack_total=");
