@@ -12,8 +12,8 @@
 # M0, 16 KiB of RAM): a full-sphere tumble on a magnetometer with the hard and soft iron of
 # e2e_calibration.sh (applied to the recording's field before the chip model quantises it),
 # `cal mag start`, `cal mag status`, `cal mag stop`: the reply must be ok with the hard iron
-# within 0.5 uT of (25, -40, 15) and the soft iron within 1 %; and a half tumble (the board's x
-# axis never along the field) must be refused naming -x and +x.
+# within 0.5 uT of (25, -40, 15) and the soft iron within 1 %. (The refusal of a half tumble,
+# naming what is missing, is e2e_calibration.sh's on node-sim: the same code.)
 # The commands are text lines on QEMU's serial input (-serial stdio, stdin from a file), ended
 # by an EOT byte; the image's --await-downlink holds the replay until the EOT has arrived (QEMU
 # delivers serial input at its own pace, not the guest's), so every command waits in the ring
@@ -64,16 +64,19 @@ line() { sed -n "${2}p" "$W/replies$1.txt"; }
 
 if [ "${1:-commands}" = mag ]; then
   : "${MARG_SCENARIO:?}" "${MARG_QEMU_REF:?}"
-  # Tumbles (marg-scenario specs, 208 Hz): the full one turns about x, stepping the x axis 30
-  # degrees about y, then about z stepping about x (the calibration scenario's tumble at twice
-  # its pace); the half one is its first half. Each ends with a hold while the fit runs in
-  # slices after `cal mag stop` (on the M0 that takes about 4 s of node time).
-  tumble() {  # tumble FILE TURNS_X TURNS_Z
-    printf 'description tumble for cal mag on the micro:bit\nstart 0 0 0\nhold 1\n'
-    for i in $(seq "$2"); do printf 'turn 1.5 x 360\nturn 0.5 y 30\n'; done
-    for i in $(seq "$3"); do printf 'turn 1.5 z 360\nturn 0.5 x 30\n'; done
-    printf 'hold 8\n'
-  } 
+  # The tumble (a marg-scenario spec, 208 Hz) turns about x 8 times, stepping the x axis 30
+  # degrees about y, then 7 times about z stepping about x (the calibration scenario's tumble
+  # at twice its pace, with 2 turns more of each: its 6 + 5 gave 71-74 % of the directions in
+  # the calibrated frame, under the 75 % asked). It ends with a hold while the fit runs in
+  # slices after `cal mag stop` (on the M0 that takes about 2.6 s of node time).
+  tumble() {  # tumble FILE TURNS_ABOUT_X TURNS_ABOUT_Z
+    {
+      printf 'description tumble for cal mag on the micro:bit\nstart 0 0 0\nhold 1\n'
+      for i in $(seq "$2"); do printf 'turn 1.5 x 360\nturn 0.5 y 30\n'; done
+      for i in $(seq "$3"); do printf 'turn 1.5 z 360\nturn 0.5 x 30\n'; done
+      printf 'hold 8\n'
+    } > "$1"
+  }
   # u = A m + b: the soft and hard iron of e2e_calibration.sh's --chip-error, on the field.
   distort() {  # distort IN.csv.gz OUT.csv
     python3 - "$1" "$2" <<'PY'
@@ -98,15 +101,13 @@ with gzip.open(sys.argv[1], "rt") as f, open(sys.argv[2], "w") as o:
         o.write(",".join(v) + "\n")
 PY
   }
-  for k in full half; do
-    if [ $k = full ]; then tumble "$W/$k.spec" 6 5; else tumble "$W/$k.spec" 6 0; fi
-    "$MARG_SCENARIO" --spec "$W/$k.spec" --seed 1 --errors off --out "$W/$k.csv.gz" 2>>"$W/scenario.err"
-    distort "$W/$k.csv.gz" "$W/$k.csv"
-    "$MARG_QEMU_REF" prepare "$W/$k.csv" "$W/$k.bin" 2>>"$W/scenario.err"
-  done
-  # full: 1 s hold + 11 turns of 2 s = 23 s; stop 0.5 s after the motion ends
+  tumble "$W/full.spec" 8 7
+  "$MARG_SCENARIO" --spec "$W/full.spec" --seed 1 --errors off --out "$W/full.csv.gz" 2>>"$W/scenario.err"
+  distort "$W/full.csv.gz" "$W/full.csv"
+  "$MARG_QEMU_REF" prepare "$W/full.csv" "$W/full.bin" 2>>"$W/scenario.err"
+  # full: 1 s hold + 15 turns of 2 s = 31 s; stop 0.5 s after the motion ends
   printf '1 cal mag start\n\0042 cal mag status\n3 cal mag stop\n\004' > "$W/in4.txt"
-  run 4 microbit marg-microbit storage.mb.bin "$W/full.bin" ",arg=--release-at,arg=23.5"
+  run 4 microbit marg-microbit storage.mb.bin "$W/full.bin" ",arg=--release-at,arg=31.5"
   [ "$(wc -l < "$W/replies4.txt")" -eq 3 ] || fail "run 4: want 3 replies"
   [[ "$(line 4 1)" =~ ^ok\ 1\ cal\ mag\ start ]] || fail "microbit cal mag start: $(line 4 1)"
   [[ "$(line 4 2)" =~ ^ok\ 2\ cal\ mag\ status\ .*missing=none\ .*ready=1\ fitting=0 ]] || fail "microbit cal mag status: $(line 4 2)"
@@ -125,13 +126,7 @@ g = (SA[0][0] + SA[1][1] + SA[2][2]) / 3
 assert all(abs(SA[i][j] / g - (i == j)) <= 0.01 for i in range(3) for j in range(3)), SA
 PY
   grep -Eq '^node: .* lines=[0-9]+ ' "$W/summary4.txt" || fail "run 4: summary"
-  # half: 1 s hold + 6 turns of 2 s = 13 s
-  printf '1 cal mag start\n\0042 cal mag stop\n\004' > "$W/in5.txt"
-  run 5 microbit marg-microbit storage.mb.bin "$W/half.bin" ",arg=--release-at,arg=13.5"
-  [ "$(wc -l < "$W/replies5.txt")" -eq 2 ] || fail "run 5: want 2 replies"
-  [[ "$(line 5 2)" =~ ^nack\ 2\ failed\ under-covered:\ .*missing\ .*-x ]] && [[ "$(line 5 2)" =~ \+x ]] \
-    || fail "microbit half tumble: $(line 5 2)"
-  echo "PASS ($retries retries): cal mag on the micro:bit image: a tumble's hard and soft iron recovered, a half tumble refused naming -x, +x"
+  echo "PASS ($retries retries): cal mag on the micro:bit image: a tumble's hard and soft iron recovered"
   exit 0
 fi
 
