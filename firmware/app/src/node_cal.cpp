@@ -84,7 +84,16 @@ void Node::feed_calibration(std::int64_t t_us, const drivers::ImuReading& imu, c
     if (!cal_work_.gyro.add(t, w, a, mag_up_ && mag.fresh ? &m : nullptr)) return;
     finish_gyro();
   } else if (session_ == CalSession::Mag) {
-    if (mag_up_ && mag.fresh) cal_work_.mag.cal.add(v3(cal_.mount_mag(mag.field_uT)), &a);
+    MagSession& ms = cal_work_.mag;
+    if (mag_up_ && mag.fresh) {
+      if (ms.waiting) ms.cal.add(ms.m, &ms.a);  // two fresh samples in a row: the older one now
+      ms.m = v3(cal_.mount_mag(mag.field_uT));
+      ms.a = a;
+      ms.waiting = true;
+    } else if (ms.waiting) {
+      ms.cal.add(ms.m, &ms.a);
+      ms.waiting = false;
+    }
   } else if (session_ == CalSession::Acc) {
     (void)cal_work_.acc.cal.add(t, a, w);
   }
@@ -222,6 +231,7 @@ Node::CalOutcome Node::handle_cal(const proto::Command& c, proto::Reply& r, Text
         return CalOutcome::Answered;
       }
       new (&cal_work_.mag.cal) calib::MagCalibrator();
+      cal_work_.mag.waiting = false;
       session_ = CalSession::Mag;
       return CalOutcome::Fields;
     case Op::CalAccStart:
@@ -251,7 +261,12 @@ Node::CalOutcome Node::handle_cal(const proto::Command& c, proto::Reply& r, Text
         nack(r, proto::Reason::Busy, "fit running");
         return CalOutcome::Answered;
       }
-      // The fit runs a slice per step from now on (step_fit()); finish_mag() answers.
+      // The sample still waiting goes in first; the fit runs a slice per step from now on
+      // (step_fit()); finish_mag() answers.
+      if (cal_work_.mag.waiting) {
+        cal_work_.mag.cal.add(cal_work_.mag.m, &cal_work_.mag.a);
+        cal_work_.mag.waiting = false;
+      }
       m.fit_begin(cal_work_.mag.work);
       return defer_reply(CalSession::MagFit, r);
     }

@@ -319,6 +319,11 @@ class Node {
   struct MagSession {
     calib::MagCalibrator cal;
     calib::MagFitWork work;
+    /// A fresh magnetometer sample waits here for the next step that reads none, where it goes
+    /// into the calibrator: the accumulator's work then does not fall on the steps that read
+    /// the magnetometer, the longest ones (docs/cortexm-bench.md).
+    calib::V3 m, a;
+    bool waiting;
   };
   struct AccSession {
     calib::AccCalibrator cal;
