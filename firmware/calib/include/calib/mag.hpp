@@ -144,7 +144,7 @@ class MagCalibrator {
   /// whose bin still holds a point waiting to move is not stored (it still goes into the
   /// sums). fit() takes the points as they are held, a re-centring under way or not.
   void add(const V3& m_uT, const V3* acc_m_s2 = nullptr);
-  static constexpr std::uint32_t kRecentreItemsPerSample = 1;
+  static constexpr std::uint32_t kRecentreItemsPerSample = 2;
   static constexpr std::uint32_t kRecentreSolveItems = 2;
   /// A re-centring is under way (its slices run in the next add() calls).
   [[nodiscard]] bool recentring() const { return rc_stage_ != kIdle; }
