@@ -89,8 +89,11 @@ foreach(cpu m4f m3 m0)
     target_compile_definitions(marg_cm_fw_${cpu} PUBLIC MARG_NODE_FIXED_CORE)
   endif()
   # A calibration fit runs a slice of this many units per node step (app::NodeConfig::
-  # fit_units_per_step): chosen so that a slice plus the node's own step stays within one
-  # sample period at 208 Hz (docs/cortexm-bench.md measures the largest step while it runs).
+  # fit_units_per_step), so that a slice plus the node's own step stays within one sample
+  # period at 208 Hz: true on the M4F; on the M0 the magnetometer fit's largest items alone
+  # exceed what is left of a period (docs/cortexm-bench.md measures the largest step while it
+  # runs); a smaller budget cannot split an item (a call does at least one), it only makes the
+  # fit take more steps.
   if(cpu STREQUAL "m0")
     target_compile_definitions(marg_cm_fw_${cpu} PUBLIC MARG_NODE_FIT_UNITS=150u)
   else()
