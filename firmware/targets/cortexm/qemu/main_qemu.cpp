@@ -757,10 +757,12 @@ struct CallStats {
   }
 };
 
-void calbench_line(hal::cm::board::UartSink& sink, const char* what, const CallStats& c) {
+/// "TAG,MACHINE,WHAT,calls,mean,largest[,stage]": a CallStats as a line (stage < 0: none).
+void stats_line(hal::cm::board::UartSink& sink, const char* tag, const char* what, const CallStats& c, int stage) {
   char buf[160];
   LineWriter w(buf, sizeof buf);
-  w.str("calbench,");
+  w.str(tag);
+  w.ch(',');
   w.str(hal::cm::board::name());
   w.ch(',');
   w.str(what);
@@ -771,29 +773,35 @@ void calbench_line(hal::cm::board::UartSink& sink, const char* what, const CallS
   w.u64(c.calls > 0 ? (insn + c.calls / 2) / c.calls : 0);
   w.ch(',');
   w.u64(hal::cm::cycles::icount_instructions(c.max));
+  if (stage >= 0) {
+    w.ch(',');
+    w.u64(static_cast<std::uint64_t>(stage));
+  }
   w.ch('\n');
   (void)sink.write(hal::ConstBytes(reinterpret_cast<const std::uint8_t*>(buf), w.size()));
 }
 
-/// A fit run in slices of the node's budget: calls, mean and largest, the stage of the largest.
-void calslice_line(hal::cm::board::UartSink& sink, const char* what, const CallStats& c, std::uint8_t stage) {
-  char buf[160];
-  LineWriter w(buf, sizeof buf);
-  w.str("calslice,");
-  w.str(hal::cm::board::name());
-  w.ch(',');
-  w.str(what);
-  w.ch(',');
-  w.u64(c.calls);
-  w.ch(',');
-  const std::uint64_t insn = hal::cm::cycles::icount_instructions(c.sum);
-  w.u64(c.calls > 0 ? (insn + c.calls / 2) / c.calls : 0);
-  w.ch(',');
-  w.u64(hal::cm::cycles::icount_instructions(c.max));
-  w.ch(',');
-  w.u64(stage);
-  w.ch('\n');
-  (void)sink.write(hal::ConstBytes(reinterpret_cast<const std::uint8_t*>(buf), w.size()));
+void calbench_line(hal::cm::board::UartSink& sink, const char* what, const CallStats& c) {
+  stats_line(sink, "calbench", what, c, -1);
+}
+
+/// A fit run in slices of the node's budget (fit_step with MARG_NODE_FIT_UNITS), each call
+/// timed alone: "calslice,..." with the stage the largest call began in.
+template <typename Calibrator, typename Work>
+void time_slices(hal::cm::board::UartSink& sink, const char* what, const Calibrator& cal, Work& work,
+                 std::uint64_t empty) {
+  cal.fit_begin(work);
+  CallStats st;
+  std::uint8_t at = 0;
+  for (bool done = false; !done;) {
+    const std::uint8_t stage = work.stage;
+    const std::uint64_t a = hal::cm::cycles::ticks();
+    done = cal.fit_step(work, MARG_NODE_FIT_UNITS);
+    const std::uint64_t t = hal::cm::cycles::ticks() - a;
+    if (t > st.max + empty) at = stage;
+    st.add(t, empty);
+  }
+  stats_line(sink, "calslice", what, st, at);
 }
 
 void calfit_line(hal::cm::board::UartSink& sink, const char* what, std::uint64_t ticks, std::size_t stack,
@@ -926,36 +934,9 @@ int run_calbench(const char* path) {
     }
     calfit_line(sink, "mag-fit", b - a - empty, used > base ? used - base : 0, w.c_str(), sizeof f);
   }
-  // The fits in slices, as the node runs them (fit_step with the node's budget per call):
-  // instructions of each call, mean and largest, and the stage the largest one ran.
-  {
-    calib::MagFitWork& mw = set->mag_work;
-    mag.fit_begin(mw);
-    CallStats st;
-    std::uint8_t at = 0;
-    for (bool done = false; !done;) {
-      const std::uint8_t stage = mw.stage;
-      const std::uint64_t a = hal::cm::cycles::ticks();
-      done = mag.fit_step(mw, MARG_NODE_FIT_UNITS);
-      const std::uint64_t t = hal::cm::cycles::ticks() - a;
-      if (t > st.max + empty) at = stage;
-      st.add(t, empty);
-    }
-    calslice_line(sink, "mag-fit-slices", st, at);
-    calib::AccFitWork& aw = set->acc_work;
-    acc.fit_begin(aw);
-    CallStats sa2;
-    at = 0;
-    for (bool done = false; !done;) {
-      const std::uint8_t stage = aw.stage;
-      const std::uint64_t a = hal::cm::cycles::ticks();
-      done = acc.fit_step(aw, MARG_NODE_FIT_UNITS);
-      const std::uint64_t t = hal::cm::cycles::ticks() - a;
-      if (t > sa2.max + empty) at = stage;
-      sa2.add(t, empty);
-    }
-    calslice_line(sink, "acc-fit-slices", sa2, at);
-  }
+  // The fits in slices, as the node runs them (fit_step with the node's budget per call).
+  time_slices(sink, "mag-fit-slices", mag, set->mag_work, empty);
+  time_slices(sink, "acc-fit-slices", acc, set->acc_work, empty);
   char buf[200];
   LineWriter w(buf, sizeof buf);
   w.str("calsize,");
