@@ -66,15 +66,15 @@ if [ "${1:-commands}" = mag ]; then
   : "${MARG_SCENARIO:?}" "${MARG_QEMU_REF:?}"
   # The tumble (a marg-scenario spec, 208 Hz) turns about x 8 times, stepping the x axis 30
   # degrees about y, then 7 times about z stepping about x (the calibration scenario's tumble
-  # at twice its pace, with 2 turns more of each: its 6 + 5 gave 71-74 % of the directions in
-  # the calibrated frame, under the 75 % asked). It ends with a hold while the fit runs in
-  # slices after `cal mag stop` (on the M0 that takes about 2.6 s of node time).
+  # at three times its pace, with 2 turns more of each: its 6 + 5 gave 71-74 % of the
+  # directions in the calibrated frame, under the 75 % asked). It ends with a 4 s hold while the
+  # fit runs in slices after `cal mag stop` (on the M0 that takes about 2.6 s of node time).
   tumble() {  # tumble FILE TURNS_ABOUT_X TURNS_ABOUT_Z
     {
       printf 'description tumble for cal mag on the micro:bit\nstart 0 0 0\nhold 1\n'
-      for i in $(seq "$2"); do printf 'turn 1.5 x 360\nturn 0.5 y 30\n'; done
-      for i in $(seq "$3"); do printf 'turn 1.5 z 360\nturn 0.5 x 30\n'; done
-      printf 'hold 8\n'
+      for i in $(seq "$2"); do printf 'turn 1 x 360\nturn 0.5 y 30\n'; done
+      for i in $(seq "$3"); do printf 'turn 1 z 360\nturn 0.5 x 30\n'; done
+      printf 'hold 4\n'
     } > "$1"
   }
   # u = A m + b: the soft and hard iron of e2e_calibration.sh's --chip-error, on the field.
@@ -105,9 +105,9 @@ PY
   "$MARG_SCENARIO" --spec "$W/full.spec" --seed 1 --errors off --out "$W/full.csv.gz" 2>>"$W/scenario.err"
   distort "$W/full.csv.gz" "$W/full.csv"
   "$MARG_QEMU_REF" prepare "$W/full.csv" "$W/full.bin" 2>>"$W/scenario.err"
-  # full: 1 s hold + 15 turns of 2 s = 31 s; stop 0.5 s after the motion ends
+  # 1 s hold + 15 turns of 1.5 s = 23.5 s; the stop 0.5 s after the motion ends
   printf '1 cal mag start\n\0042 cal mag status\n3 cal mag stop\n\004' > "$W/in4.txt"
-  run 4 microbit marg-microbit storage.mb.bin "$W/full.bin" ",arg=--release-at,arg=31.5"
+  run 4 microbit marg-microbit storage.mb.bin "$W/full.bin" ",arg=--release-at,arg=24"
   [ "$(wc -l < "$W/replies4.txt")" -eq 3 ] || fail "run 4: want 3 replies"
   [[ "$(line 4 1)" =~ ^ok\ 1\ cal\ mag\ start ]] || fail "microbit cal mag start: $(line 4 1)"
   [[ "$(line 4 2)" =~ ^ok\ 2\ cal\ mag\ status\ .*missing=none\ .*ready=1\ fitting=0 ]] || fail "microbit cal mag status: $(line 4 2)"
