@@ -34,6 +34,13 @@ cal erase
 cal load
 cal gyro
 cal mag status
+cal mag start
+cal mag status
+cal gyro
+cal mag stop
+cal acc start
+cal acc status
+cal acc stop
 decimate 0
 launch
 counters
@@ -41,7 +48,7 @@ reboot
 info'
 check_session() {  # FILE: the replies to $COMMANDS, in order
   local f=$1
-  expect_eq "$(wc -l < "$f")" 27 "replies in $f"
+  expect_eq "$(wc -l < "$f")" 34 "replies in $f"
   expect_reply "$f" 1 '^ok [0-9]+ info version=[0-9.]+ core=float imu=lsm6dsox imu_id=0x6c mag=lis3mdl mag_id=0x3d .*settings=0x[0-9a-f]{8} cal=none'
   expect_reply "$f" 2 '^ok [0-9]+ stream off$'
   expect_reply "$f" 3 '^ok [0-9]+ stream on$'
@@ -64,11 +71,20 @@ check_session() {  # FILE: the replies to $COMMANDS, in order
   expect_reply "$f" 20 '^nack [0-9]+ unavailable not-found$'
   expect_reply "$f" 21 "$GYRO_REPLY"
   expect_reply "$f" 22 "$MAG_STATUS_REPLY"
-  expect_reply "$f" 23 '^nack [0-9]+ out-of-range$'
-  expect_reply "$f" 24 '^nack [0-9]+ unknown-command$'
-  expect_reply "$f" 25 '^ok [0-9]+ counters lines=[0-9]+ .* nacks=[0-9]+ by_reason=1,0,0,0,0,1,[0-9],[0-9],[0-9]'
-  expect_reply "$f" 26 '^ok [0-9]+ reboot$'
-  expect_reply "$f" 27 '^ok [0-9]+ info version=.* cal=none'
+  # A calibration session through the link: the replay is not a tumble and holds no faces, so
+  # both fits are refused with what is missing; meanwhile another calibration is busy.
+  expect_reply "$f" 23 '^ok [0-9]+ cal mag start$'
+  expect_reply "$f" 24 '^ok [0-9]+ cal mag status points=[0-9]+ coverage_pct=[0-9]+ missing=[-+xyz,]+ samples=[0-9]+ ready=0 fitting=0$'
+  expect_reply "$f" 25 '^nack [0-9]+ busy calibration running$'
+  expect_reply "$f" 26 '^nack [0-9]+ failed (too-few-points|under-covered).* missing [-+xyz, ]+$'
+  expect_reply "$f" 27 '^ok [0-9]+ cal acc start$'
+  expect_reply "$f" 28 '^ok [0-9]+ cal acc status poses=[0-9]+ faces=[-+xyz,a-z]+ missing=[-+xyz,]+ last=[a-z]+ ready=0 fitting=0$'
+  expect_reply "$f" 29 '^nack [0-9]+ failed too-few-poses; no pose with [-+xyz, ]+ up$'
+  expect_reply "$f" 30 '^nack [0-9]+ out-of-range$'
+  expect_reply "$f" 31 '^nack [0-9]+ unknown-command$'
+  expect_reply "$f" 32 '^ok [0-9]+ counters lines=[0-9]+ .* nacks=[0-9]+ by_reason=1,0,0,0,0,1,1,[0-9],[2-9]'
+  expect_reply "$f" 33 '^ok [0-9]+ reboot$'
+  expect_reply "$f" 34 '^ok [0-9]+ info version=.* cal=none'
 }
 # The gyro window falls in BROAD's still start (or, on a slow machine, later: then refused).
 GYRO_REPLY='^(ok [0-9]+ cal gyro bias_dps=[-0-9.]+,[-0-9.]+,[-0-9.]+ |nack [0-9]+ failed )'
