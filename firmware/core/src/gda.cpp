@@ -113,8 +113,9 @@ UpdateStatus Gda::update(const MargSample& in) {
   diag_ = GdaDiagnostics{};
   // A channel beyond any chip's output becomes an invalid reading (marg/plausibility.hpp).
   MargSample s = in;
-  diag_.flags |= screen_implausible(s, settings_.max_gyro_rad_s, settings_.max_acc_m_s2,
-                                    settings_.max_mag_uT, counters_.implausible);
+  if (settings_.max_gyro_rad_s > 0.0f || settings_.max_acc_m_s2 > 0.0f || settings_.max_mag_uT > 0.0f)
+    diag_.flags |= screen_implausible(s, settings_.max_gyro_rad_s, settings_.max_acc_m_s2,
+                                      settings_.max_mag_uT, counters_.implausible);
 
   const bool acc_ok = usable(s.acc);
   const bool mag_ok = usable(s.mag);

@@ -214,13 +214,21 @@ struct CalBenchSet {
   calib::MagFitWork mag_work;  // the fits in slices (the one-shot fits keep theirs on the stack)
   calib::AccFitWork acc_work;
 };
+/// The in-run baseline as x-io publishes it: GdaSettings::xio() without this project's
+/// plausibility screen (all bounds 0), so its cost is the published filter's alone. The screen
+/// changes no output on plausible rows (the replayed recordings), only the instruction count.
+inline marg::GdaSettings baseline_gda() {
+  marg::GdaSettings s = marg::GdaSettings::xio();
+  s.max_gyro_rad_s = s.max_acc_m_s2 = s.max_mag_uT = 0.0f;
+  return s;
+}
 /// The cores the direct replay and the benchmark run (one mode per invocation).
 struct CoreSet {
   marg::Agof agof{marg::AgofSettings::product_default()};
 #if MARG_CM_FIXED
   marg::AgofFixed fixed{marg::to_fixed(marg::AgofSettings::product_default_fixed())};
 #endif
-  marg::Gda gda{marg::GdaSettings::xio()};
+  marg::Gda gda{baseline_gda()};
 };
 /// One static area for what a mode builds in place: the node (node mode), the calibration
 /// bench's calibrators (calbench mode) or the cores (float, fixed, bench). Only one mode runs
@@ -730,7 +738,8 @@ int run_bench(const char* path, std::uint32_t n) {
   report(sink, "agof-fixed", rq, empty);
 #endif
   // The in-run baseline: Madgwick's MARG gradient-descent filter as x-io's MadgwickAHRS.c runs
-  // it (marg::Gda, GdaSettings::xio()), the same rows through the same harness.
+  // it (marg::Gda, GdaSettings::xio() without the plausibility screen: baseline_gda()), the same
+  // rows through the same harness.
   marg::Gda& gda = cores().gda;
   const BenchResult rg = bench_core(path, gda, [](const cortexm::rec::Row& r) { return cortexm::to_sample(r); }, n);
   report(sink, "gda-xio", rg, empty);
